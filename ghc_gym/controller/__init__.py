@@ -1,0 +1,100 @@
+"""Generalized hierarchical control and its baselines: arrays in, arrays out (no MuJoCo here)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ghc_gym.controller.base import ControlDiagnostics, Controller, ControlOutput
+from ghc_gym.controller.errors import ControllerError, QPSolveError
+from ghc_gym.controller.ghc import GHCController
+from ghc_gym.controller.hqp import HQPController
+from ghc_gym.controller.limits import JointLimits, next_velocity_bounds
+from ghc_gym.controller.model import FrameState, RobotModel, RobotState
+from ghc_gym.controller.priorities import (
+    parse_hierarchy,
+    strict_levels,
+    transition_alpha,
+    validate_alpha,
+)
+from ghc_gym.controller.projector import (
+    DEFAULT_EPS,
+    generalized_projector,
+    generalized_projectors,
+    orthonormal_basis,
+)
+from ghc_gym.controller.qp import DEFAULT_SOLVER, QuadraticProblem, available_solvers
+from ghc_gym.controller.tasks import (
+    STATIC_GAINS,
+    TRACKING_GAINS,
+    ForceTask,
+    FrameOrientationTask,
+    FramePositionTask,
+    PostureTask,
+    Task,
+    TaskTerms,
+)
+from ghc_gym.controller.weighted import WeightedQPController, task_weights
+
+#: Controllers selectable by name.
+CONTROLLERS: dict[str, type[Controller]] = {
+    "ghc": GHCController,
+    "hqp": HQPController,
+    "weighted": WeightedQPController,
+}
+
+
+def make_controller(name: str, *args: Any, **kwargs: Any) -> Controller:
+    """Build a controller by name (``"ghc"``, ``"hqp"`` or ``"weighted"``).
+
+    Args:
+        name: controller name.
+        *args: positional arguments of :class:`Controller` (model, tasks, limits).
+        **kwargs: keyword arguments of the controller class.
+
+    Raises:
+        ValueError: unknown name (the message lists the known ones).
+    """
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(f"unknown controller {name!r}; choose from {sorted(CONTROLLERS)}") from None
+    return cls(*args, **kwargs)
+
+
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_EPS",
+    "DEFAULT_SOLVER",
+    "STATIC_GAINS",
+    "TRACKING_GAINS",
+    "ControlDiagnostics",
+    "ControlOutput",
+    "Controller",
+    "ControllerError",
+    "ForceTask",
+    "FrameOrientationTask",
+    "FramePositionTask",
+    "FrameState",
+    "GHCController",
+    "HQPController",
+    "JointLimits",
+    "PostureTask",
+    "QPSolveError",
+    "QuadraticProblem",
+    "RobotModel",
+    "RobotState",
+    "Task",
+    "TaskTerms",
+    "WeightedQPController",
+    "available_solvers",
+    "generalized_projector",
+    "generalized_projectors",
+    "make_controller",
+    "next_velocity_bounds",
+    "orthonormal_basis",
+    "parse_hierarchy",
+    "strict_levels",
+    "task_weights",
+    "transition_alpha",
+    "validate_alpha",
+]

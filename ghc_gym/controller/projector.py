@@ -1,0 +1,169 @@
+"""Generalized projectors (paper section 4.2, eq. 11, Algorithms 1 and 2).
+
+:func:`orthonormal_basis` and :func:`generalized_projector` follow Algorithms 1 and 2 line by line
+and serve as the reference. :func:`generalized_projectors` computes the projectors of all tasks at
+once on a faster path (Householder QR instead of the Gram-Schmidt loop, rows with zero priority
+dropped, bases shared between tasks that sort the rows alike); tests prove it equal to the
+reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_EPS",
+    "generalized_projector",
+    "generalized_projectors",
+    "orthonormal_basis",
+]
+
+#: Threshold on the norm of an orthogonalised row below which the row counts as dependent
+#: (Algorithm 1, line 11). Jacobian rows of the arms here have norms of order 0.1 to 1.
+DEFAULT_EPS = 1e-6
+
+
+def _check_eps(eps: float) -> float:
+    eps = float(eps)
+    if not eps > 0.0 or not np.isfinite(eps):
+        raise ValueError(f"eps must be a positive finite number, got {eps!r}")
+    return eps
+
+
+def orthonormal_basis(jacobian: np.ndarray, eps: float = DEFAULT_EPS) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal basis of the row space of ``J``, rows taken in order (Algorithm 1).
+
+    Each row of ``J`` is orthogonalised against the basis rows found so far (modified Gram-Schmidt);
+    it joins the basis if the remainder's norm exceeds ``eps``. The loop stops once ``n`` rows are
+    found.
+
+    Args:
+        jacobian: ``(m, n)`` stacked Jacobian.
+        eps: dependence threshold on the remainder's norm.
+
+    Returns:
+        ``(B, origin)``: ``B`` of shape ``(r, n)`` with orthonormal rows, ``r`` the numerical rank,
+        and ``origin`` of shape ``(r,)``, the index in ``J`` of the row each basis row came from.
+    """
+    eps = _check_eps(eps)
+    J = np.asarray(jacobian, dtype=float)
+    if J.ndim != 2:
+        raise ValueError(f"jacobian must be a 2-D array, got shape {J.shape}")
+    m, n = J.shape
+    B = np.zeros((min(m, n), n))
+    origin = np.zeros(min(m, n), dtype=int)
+    i = 0
+    for k in range(m):
+        if i >= n:
+            break
+        row = J[k].copy()
+        for j in range(i):
+            row -= (row @ B[j]) * B[j]
+        norm = np.linalg.norm(row)
+        if norm > eps:
+            B[i] = row / norm
+            origin[i] = k
+            i += 1
+    return B[:i].copy(), origin[:i].copy()
+
+
+def _check_alpha_rows(alpha_rows: np.ndarray, m: int) -> np.ndarray:
+    a = np.asarray(alpha_rows, dtype=float)
+    if a.shape != (m,):
+        raise ValueError(f"alpha_rows must have one value per Jacobian row, shape ({m},); got {a.shape}")
+    if not np.all(np.isfinite(a)) or np.any(a < 0.0) or np.any(a > 1.0):
+        raise ValueError("alpha_rows entries must be finite and lie in [0, 1]")
+    return a
+
+
+def generalized_projector(
+    jacobian: np.ndarray, alpha_rows: np.ndarray, eps: float = DEFAULT_EPS
+) -> np.ndarray:
+    """Generalized projector ``P_i(A_i)`` of one task (Algorithm 2, eq. 11).
+
+    Args:
+        jacobian: ``(m, n)`` augmented Jacobian of all tasks (eq. 10).
+        alpha_rows: ``(m,)`` diagonal of ``A_i``: the priority, with respect to task ``i``, of the
+            task each row belongs to.
+        eps: dependence threshold of Algorithm 1.
+
+    Returns:
+        ``(n, n)`` projector ``I - B^T A^{r,s} B``.
+    """
+    J = np.asarray(jacobian, dtype=float)
+    if J.ndim != 2:
+        raise ValueError(f"jacobian must be a 2-D array, got shape {J.shape}")
+    a = _check_alpha_rows(alpha_rows, J.shape[0])
+    n = J.shape[1]
+    index = np.argsort(-a, kind="stable")  # descending, ties keep the row order
+    a_sorted = a[index]
+    J_sorted = J[index]
+    B, origin = orthonormal_basis(J_sorted, eps)
+    a_sub = a_sorted[origin]
+    return np.eye(n) - B.T @ np.diag(a_sub) @ B
+
+
+def _fast_basis(J: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Same result as :func:`orthonormal_basis`, by Householder QR with dependent rows removed."""
+    rows = np.arange(J.shape[0])
+    while True:
+        if rows.size == 0:
+            return np.zeros((0, J.shape[1])), rows
+        q, r = np.linalg.qr(J[rows].T)
+        d = np.abs(np.diagonal(r))
+        bad = np.flatnonzero(d <= eps)
+        if bad.size == 0:
+            k = d.size
+            signs = np.sign(np.diagonal(r))
+            return (q[:, :k] * signs).T, rows[:k]
+        # Rows before the first dependent one are unaffected; drop it and orthogonalise again.
+        rows = np.delete(rows, bad[0])
+
+
+def generalized_projectors(
+    jacobian: np.ndarray,
+    alpha: np.ndarray,
+    task_dims: Sequence[int],
+    eps: float = DEFAULT_EPS,
+) -> np.ndarray:
+    """Projectors of all tasks at once (fast path, equal to :func:`generalized_projector`).
+
+    Args:
+        jacobian: ``(m, n)`` augmented Jacobian, task blocks stacked in task order.
+        alpha: ``(nt, nt)`` priority matrix; row ``i`` gives the diagonal blocks of ``A_i``.
+        task_dims: ``(nt,)`` number of rows of each task, summing to ``m``.
+        eps: dependence threshold of Algorithm 1.
+
+    Returns:
+        ``(nt, n, n)`` array, ``[i]`` the projector ``P_i(A_i)``.
+    """
+    eps = _check_eps(eps)
+    J = np.asarray(jacobian, dtype=float)
+    dims = np.asarray(task_dims, dtype=int)
+    nt = dims.size
+    a = np.asarray(alpha, dtype=float)
+    if a.shape != (nt, nt):
+        raise ValueError(f"alpha must have shape ({nt}, {nt}) for {nt} tasks, got {a.shape}")
+    if J.ndim != 2 or J.shape[0] != dims.sum():
+        raise ValueError(f"jacobian must have {dims.sum()} rows (sum of task_dims), got {J.shape}")
+    n = J.shape[1]
+    row_task = np.repeat(np.arange(nt), dims)
+    eye = np.eye(n)
+    out = np.empty((nt, n, n))
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    for i in range(nt):
+        a_rows = a[i, row_task]
+        order = np.argsort(-a_rows, kind="stable")
+        keep = order[a_rows[order] > 0.0]  # zero-priority rows are last and weigh nothing
+        if keep.size == 0:
+            out[i] = eye
+            continue
+        key = keep.tobytes()
+        if key not in cache:
+            cache[key] = _fast_basis(J[keep], eps)
+        B, origin = cache[key]
+        weights = a_rows[keep][origin]
+        out[i] = eye - (B.T * weights) @ B
+    return out

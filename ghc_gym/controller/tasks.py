@@ -1,0 +1,345 @@
+"""Control tasks: each gives its Jacobian, drift and desired acceleration (paper section 3).
+
+A task ``i`` relates its acceleration to the joints by ``xdd_i = J_i qdd + drift_i`` (eq. 2, with
+``drift_i = Jdot_i v``) and asks for ``xdd_i^d`` through a local controller:
+
+* static target: ``xdd^d = kp e + kd (0 - xd)`` with the paper's ``kp = 30 s^-2``, ``kd = 20 s^-1``;
+* tracking: ``xdd^d = xdd* + kp e + kd (xd* - xd)`` with ``kp = 100 s^-2``, ``kd = 20 s^-1``
+  (:data:`TRACKING_GAINS`);
+
+where ``e = x* - x`` is the task error. A force task is turned into a motion task through the
+inverse operational-space inertia (eq. 3).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from ghc_gym.controller.model import RobotState
+
+__all__ = [
+    "STATIC_GAINS",
+    "TRACKING_GAINS",
+    "ForceTask",
+    "FrameOrientationTask",
+    "FramePositionTask",
+    "PostureTask",
+    "Task",
+    "TaskTerms",
+]
+
+#: (kp [s^-2], kd [s^-1]) for static targets (paper, section 6).
+STATIC_GAINS = (30.0, 20.0)
+#: (kp [s^-2], kd [s^-1]) for tracking a trajectory with feed-forward (paper, section 6).
+TRACKING_GAINS = (100.0, 20.0)
+
+
+class TaskTerms(NamedTuple):
+    """What a task contributes to the controller at one instant.
+
+    Attributes:
+        jacobian: ``(m, n)`` task Jacobian ``J_i``.
+        drift: ``(m,)`` task drift ``Jdot_i v``.
+        desired_acceleration: ``(m,)`` ``xdd_i^d`` from the local controller.
+        error: ``(m,)`` task error ``x* - x`` (for a force task: desired minus measured force [N]).
+    """
+
+    jacobian: np.ndarray
+    drift: np.ndarray
+    desired_acceleration: np.ndarray
+    error: np.ndarray
+
+
+def _vector(value: Sequence[float] | np.ndarray, size: int, name: str) -> np.ndarray:
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have {size} entries, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def _gain(value: float, name: str) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value < 0.0:
+        raise ValueError(f"{name} must be a finite non-negative gain, got {value!r}")
+    return value
+
+
+class Task(ABC):
+    """Base class of all tasks.
+
+    Args:
+        name: task name (used in diagnostics and observations).
+        dim: task dimension ``m``.
+    """
+
+    def __init__(self, name: str, dim: int) -> None:
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"task name must be a non-empty string, got {name!r}")
+        self.name = name
+        self.dim = int(dim)
+
+    @abstractmethod
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """Jacobian, drift, desired acceleration and error at ``state``.
+
+        Args:
+            state: robot state from :meth:`RobotModel.compute`.
+            dt: control period [s] (used by integrating controllers).
+        """
+
+    def reset(self) -> None:
+        """Clear internal state (integrators); targets are kept."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, dim={self.dim})"
+
+
+class FramePositionTask(Task):
+    """Position of a frame's origin, on all three world axes or a subset.
+
+    Args:
+        name: task name.
+        frame: tracked frame of the :class:`RobotModel`.
+        target: ``(3,)`` target position in world axes [m].
+        axes: world axes controlled, e.g. ``(0, 1)`` for the horizontal plane.
+        kp: stiffness gain [s^-2].
+        kd: damping gain [s^-1].
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        target: Sequence[float] | np.ndarray,
+        axes: Sequence[int] = (0, 1, 2),
+        kp: float = STATIC_GAINS[0],
+        kd: float = STATIC_GAINS[1],
+    ) -> None:
+        axes_t = tuple(int(a) for a in axes)
+        if not axes_t or len(set(axes_t)) != len(axes_t) or any(a not in (0, 1, 2) for a in axes_t):
+            raise ValueError(f"axes must be distinct values among 0, 1, 2; got {axes!r}")
+        super().__init__(name, len(axes_t))
+        self.frame = frame
+        self.axes = axes_t
+        self.kp = _gain(kp, "kp")
+        self.kd = _gain(kd, "kd")
+        self.set_target(target)
+
+    def set_target(
+        self,
+        position: Sequence[float] | np.ndarray,
+        velocity: Sequence[float] | np.ndarray | None = None,
+        acceleration: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        """Set the target (3-D, world axes); velocity and acceleration are the feed-forward.
+
+        Args:
+            position: ``(3,)`` target position [m].
+            velocity: ``(3,)`` target velocity [m/s], zero if None.
+            acceleration: ``(3,)`` target acceleration [m/s^2], zero if None.
+        """
+        self.target = _vector(position, 3, "target position")
+        self.target_velocity = np.zeros(3) if velocity is None else _vector(velocity, 3, "velocity")
+        self.target_acceleration = (
+            np.zeros(3) if acceleration is None else _vector(acceleration, 3, "acceleration")
+        )
+
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        f = state.frame(self.frame)
+        ax = list(self.axes)
+        jac = f.jacobian[ax]
+        xd = f.velocity[ax]
+        err = (self.target - f.position)[ax]
+        acc = self.target_acceleration[ax] + self.kp * err + self.kd * (self.target_velocity[ax] - xd)
+        return TaskTerms(jac, f.jdot_v[ax], acc, err)
+
+
+class FrameOrientationTask(Task):
+    """Orientation of a frame; the error is ``log3(R* R^T)`` in world axes [rad].
+
+    Args:
+        name: task name.
+        frame: tracked frame of the :class:`RobotModel`.
+        target: ``(3, 3)`` target rotation matrix (frame axes in world coordinates).
+        kp: stiffness gain [s^-2].
+        kd: damping gain [s^-1].
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        target: np.ndarray,
+        kp: float = STATIC_GAINS[0],
+        kd: float = STATIC_GAINS[1],
+    ) -> None:
+        super().__init__(name, 3)
+        self.frame = frame
+        self.kp = _gain(kp, "kp")
+        self.kd = _gain(kd, "kd")
+        self.set_target(target)
+
+    def set_target(
+        self,
+        rotation: np.ndarray,
+        angular_velocity: Sequence[float] | np.ndarray | None = None,
+        angular_acceleration: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        """Set the target rotation and its feed-forward (world axes, rad/s and rad/s^2)."""
+        rot = np.array(rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+            raise ValueError(f"target rotation must be a finite (3, 3) matrix, got {rot.shape}")
+        if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+            raise ValueError("target rotation must be a proper rotation matrix")
+        self.target = rot
+        self.target_velocity = (
+            np.zeros(3) if angular_velocity is None else _vector(angular_velocity, 3, "angular_velocity")
+        )
+        self.target_acceleration = (
+            np.zeros(3)
+            if angular_acceleration is None
+            else _vector(angular_acceleration, 3, "angular_acceleration")
+        )
+
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        f = state.frame(self.frame)
+        err = np.array(pin.log3(self.target @ f.rotation.T))
+        acc = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - f.velocity[3:])
+        return TaskTerms(f.jacobian[3:], f.jdot_v[3:], acc, err)
+
+
+class PostureTask(Task):
+    """Joint posture: ``J = I``, no drift.
+
+    Args:
+        name: task name.
+        target: ``(n,)`` target joint positions [rad].
+        kp: stiffness gain [s^-2].
+        kd: damping gain [s^-1].
+    """
+
+    def __init__(
+        self,
+        name: str,
+        target: Sequence[float] | np.ndarray,
+        kp: float = STATIC_GAINS[0],
+        kd: float = STATIC_GAINS[1],
+    ) -> None:
+        tgt = np.array(target, dtype=float).reshape(-1)
+        super().__init__(name, tgt.size)
+        self.kp = _gain(kp, "kp")
+        self.kd = _gain(kd, "kd")
+        self.set_target(tgt)
+
+    def set_target(self, position: Sequence[float] | np.ndarray) -> None:
+        """Set the target posture ``(n,)`` [rad]."""
+        self.target = _vector(position, self.dim, "posture target")
+
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        n = state.q.size
+        if n != self.dim:
+            raise ValueError(f"posture task {self.name!r} has {self.dim} joints, robot has {n}")
+        err = self.target - state.q
+        acc = self.kp * err - self.kd * state.v
+        return TaskTerms(np.eye(n), np.zeros(n), acc, err)
+
+
+class ForceTask(Task):
+    """Force along a world direction, turned into a motion task through eq. 3.
+
+    Sign convention: ``direction`` is the unit vector along which the robot pushes on the
+    environment, and forces are what the robot exerts on the environment along it (positive =
+    pushing). The measured force comes from :meth:`set_measured_force` each tick.
+
+    The commanded force is a PI law with feed-forward, ``f_c = f_ff + kp_f e_f + ki_f int(e_f)``
+    with ``e_f = f* - f_measured``, mapped to an acceleration by the inverse operational-space
+    inertia ``Lambda^-1 = J M^-1 J^T`` (eq. 3), plus a damping term on the velocity along the
+    direction: ``xdd^d = Lambda^-1 f_c - kd_v xd``.
+
+    When the controller's equation of motion already contains the measured contact wrench
+    (``wrench_in_dynamics=True``, the default), its torques already reproduce the measured force,
+    so the feed-forward is the remaining difference ``f_ff = f* - f_measured``. Without it the
+    feed-forward is the whole desired force ``f_ff = f*``.
+
+    Args:
+        name: task name.
+        frame: tracked frame at the contact point.
+        direction: ``(3,)`` pushing direction in world axes (normalised here).
+        desired_force: ``f*`` [N].
+        kp: proportional force gain (dimensionless).
+        ki: integral force gain [s^-1].
+        kd_velocity: damping on the velocity along ``direction`` [s^-1].
+        wrench_in_dynamics: whether the controller is given the measured contact wrench.
+        integral_limit: bound on ``|ki int(e_f)|`` [N] (anti wind-up).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        direction: Sequence[float] | np.ndarray,
+        desired_force: float,
+        kp: float = 0.5,
+        ki: float = 5.0,
+        kd_velocity: float = 20.0,
+        wrench_in_dynamics: bool = True,
+        integral_limit: float = 50.0,
+    ) -> None:
+        super().__init__(name, 1)
+        u = _vector(direction, 3, "direction")
+        norm = np.linalg.norm(u)
+        if norm < 1e-9:
+            raise ValueError("direction must be a non-zero 3-vector")
+        self.frame = frame
+        self.direction = u / norm
+        self.kp = _gain(kp, "kp")
+        self.ki = _gain(ki, "ki")
+        self.kd_velocity = _gain(kd_velocity, "kd_velocity")
+        self.integral_limit = _gain(integral_limit, "integral_limit")
+        self.wrench_in_dynamics = bool(wrench_in_dynamics)
+        self.set_target(desired_force)
+        self.measured_force = 0.0
+        self.reset()
+
+    def set_target(self, desired_force: float) -> None:
+        """Set the desired force ``f*`` [N]."""
+        value = float(desired_force)
+        if not np.isfinite(value):
+            raise ValueError(f"desired_force must be finite, got {desired_force!r}")
+        self.target = value
+
+    def set_measured_force(self, force: float) -> None:
+        """Set the measured force the robot exerts along ``direction`` [N]."""
+        value = float(force)
+        if not np.isfinite(value):
+            raise ValueError(f"measured force must be finite, got {force!r}")
+        self.measured_force = value
+
+    def reset(self) -> None:
+        self.integral = 0.0
+
+    def commanded_force(self, dt: float) -> float:
+        """Advance the integrator by ``dt`` and return ``f_c`` [N]."""
+        err = self.target - self.measured_force
+        if self.ki > 0.0:
+            bound = self.integral_limit / self.ki
+            self.integral = float(np.clip(self.integral + err * dt, -bound, bound))
+        feedforward = err if self.wrench_in_dynamics else self.target
+        return feedforward + self.kp * err + self.ki * self.integral
+
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        f = state.frame(self.frame)
+        jac = (self.direction @ f.jacobian[:3])[None, :]
+        drift = np.array([self.direction @ f.jdot_v[:3]])
+        # Lambda^-1 = J M^-1 J^T (eq. 3); solve with M instead of inverting it.
+        lam_inv = float(jac @ np.linalg.solve(state.mass_matrix, jac[0]))
+        xd = float(self.direction @ f.velocity[:3])
+        acc = np.array([lam_inv * self.commanded_force(dt) - self.kd_velocity * xd])
+        return TaskTerms(jac, drift, acc, np.array([self.target - self.measured_force]))
