@@ -72,8 +72,8 @@ def parse_hierarchy(text: str, n_tasks: int) -> np.ndarray:
         ``(n_tasks, n_tasks)`` priority matrix (see the module docstring for the semantics).
 
     Raises:
-        ValueError: bad syntax, a task number outside ``1..n_tasks``, a task repeated within a
-            chain, a cycle such as ``"1>2, 2>1"``, or an empty hierarchy.
+        ValueError: bad syntax, a task number outside ``1..n_tasks``, a cycle such as
+            ``"1>2, 2>1"`` or ``"1>2>1"``, or an empty hierarchy.
     """
     if not isinstance(text, str):
         raise ValueError(f"hierarchy must be a string, got {type(text).__name__}")
@@ -99,8 +99,6 @@ def parse_hierarchy(text: str, n_tasks: int) -> np.ndarray:
                     f"unknown task {task} in hierarchy {text!r}: tasks are numbered 1..{n_tasks}"
                 )
             tasks.append(task - 1)
-        if len(set(tasks)) != len(tasks):
-            raise ValueError(f"a task appears twice in the chain {chain.strip()!r} of {text!r}")
         active[tasks] = True
         for hi, lo in zip(tasks[:-1], tasks[1:], strict=True):
             above[hi, lo] = True
