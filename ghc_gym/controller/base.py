@@ -40,6 +40,9 @@ from ghc_gym.controller.tasks import Task, TaskTerms
 __all__ = ["ControlDiagnostics", "ControlOutput", "Controller"]
 
 _ACTIVE_TOL = 1e-6
+#: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
+#: (covers HQP's cascade margin).
+_TORQUE_TOL = 1e-4
 
 
 @dataclass
@@ -249,16 +252,20 @@ class Controller(ABC):
         if not np.all(np.isfinite(tau)):  # solve() already rejects non-finite solutions
             raise ValueError("non-finite torque computed; inputs were probably ill-conditioned")
         if self.limits is not None and self.limits.torque:
-            # The bounds are hard rows of the QP: only solver tolerance may remain to clip.
+            # The bounds are hard rows of the QP: only solver tolerance (and HQP's cascade margin)
+            # may remain.
             excess = float(np.max(np.abs(tau) - self.limits.tau_max))
-            if excess > 1e-5 * max(1.0, float(np.max(self.limits.tau_max))):
+            if excess > _TORQUE_TOL * n_qp + 1e-6 * float(np.max(self.limits.tau_max)):
                 raise QPSolveError(
                     f"solver {self.solver!r} returned torques {excess:.3g} N m past their bounds",
                     None,
                     None,
                     self.solver,
                 )
-            tau = np.clip(tau, -self.limits.tau_max, self.limits.tau_max)
+            if excess > 0.0:
+                # Clip the solver-tolerance excess and keep the equation of motion exact.
+                tau = np.clip(tau, -self.limits.tau_max, self.limits.tau_max)
+                qdd = np.linalg.solve(state.mass_matrix, tau - state.bias + contact_torque)
         acc_err = np.array(
             [
                 np.linalg.norm(t.jacobian @ qdd + t.drift - t.desired_acceleration)
@@ -313,22 +320,22 @@ class Controller(ABC):
         S: np.ndarray,
         cost_blocks: Sequence[tuple[np.ndarray, np.ndarray, float]],
         *,
-        n_blocks: int,
+        offset: np.ndarray | None = None,
         with_slack: bool,
         fixed_slack: np.ndarray | None = None,
-        equality: tuple[np.ndarray, np.ndarray] | None = None,
         margin: float = 0.0,
     ) -> QuadraticProblem:
-        """Assemble the QP over ``x = [u; s]``.
+        """Assemble the QP over ``x = [u; s]`` with ``qdd = offset + S u``.
 
         Args:
             tick: per-tick quantities.
             S: ``(n, k)`` map from the acceleration variables ``u`` to ``qdd``.
             cost_blocks: least-squares terms ``weight * ||R u - y||^2`` as ``(R, y, weight)``.
-            n_blocks: number of ``n``-sized blocks in ``u`` (each regularized towards ``-d v``).
+            offset: ``(n,)`` fixed part of ``qdd`` (HQP's higher levels), or None. Without an
+                offset the acceleration regularization acts on every ``n``-block of ``u`` (GHC's
+                ``qdd'_i``); with one it acts on ``qdd``.
             with_slack: add one slack per joint to the velocity rows.
             fixed_slack: ``(n,)`` slacks [rad/s^2] fixed by an earlier QP (when not with_slack).
-            equality: ``(E, e)`` with ``E S u = e`` kept as equalities, or None.
             margin: added to the inequality right-hand sides (cascades only, solver tolerance).
         """
         state = tick.state
@@ -338,15 +345,23 @@ class Controller(ABC):
         w_r = self.regularization
         M = state.mass_matrix
         MS = M @ S
+        q0 = np.zeros(n) if offset is None else offset
         H = np.zeros((k, k))
         g = np.zeros(k)
         for R, y, weight in cost_blocks:
             H += weight * (R.T @ R)
             g -= weight * (R.T @ y)
-        # w_r ||u_b + d v||^2 for every block b, and w_tau ||M qdd||^2 (= ||tau - tau_0||^2).
-        H += w_r * np.eye(k)
-        g += w_r * self.damping * np.tile(state.v, n_blocks)
-        H += self.torque_regularization * (MS.T @ MS)
+        # w_r ||u_b + d v||^2 per block b (or w_r ||qdd + d v||^2 with an offset) ...
+        if offset is None:
+            H += w_r * np.eye(k)
+            g += w_r * self.damping * np.tile(state.v, k // n)
+        else:
+            H += w_r * (S.T @ S)
+            g += w_r * (S.T @ (q0 + self.damping * state.v))
+        # ... and w_tau ||M qdd||^2 = w_tau ||tau - tau_0||^2.
+        w_t = self.torque_regularization
+        H += w_t * (MS.T @ MS)
+        g += w_t * (MS.T @ (M @ q0))
         P = np.zeros((k + ns, k + ns))
         P[:k, :k] = 2.0 * H
         q = np.zeros(k + ns)
@@ -358,7 +373,7 @@ class Controller(ABC):
         h_rows: list[np.ndarray] = []
         limits = self.limits
         if limits is not None and limits.torque:
-            h_bias = state.bias - tick.contact_torque
+            h_bias = state.bias - tick.contact_torque + M @ q0
             G_rows += [np.hstack([MS, np.zeros((n, ns))]), np.hstack([-MS, np.zeros((n, ns))])]
             h_rows += [limits.tau_max - h_bias + margin, limits.tau_max + h_bias + margin]
         b = tick.bounds
@@ -367,8 +382,8 @@ class Controller(ABC):
         extra = np.zeros(n) if fixed_slack is None else fixed_slack
         if np.any(up) or np.any(lo):
             slack_cols = -np.eye(n) if ns else np.zeros((n, 0))
-            rhs_up = (b.upper - state.v) / self.dt + extra + margin
-            rhs_lo = (state.v - b.lower) / self.dt + extra + margin
+            rhs_up = (b.upper - state.v) / self.dt - q0 + extra + margin
+            rhs_lo = (state.v - b.lower) / self.dt + q0 + extra + margin
             G_rows += [np.hstack([S, slack_cols])[up], np.hstack([-S, slack_cols])[lo]]
             h_rows += [rhs_up[up], rhs_lo[lo]]
         if ns:
@@ -376,12 +391,7 @@ class Controller(ABC):
             h_rows.append(np.zeros(ns))
         G = np.vstack(G_rows) if G_rows else None
         h = np.concatenate(h_rows) if h_rows else None
-        A = bvec = None
-        if equality is not None:
-            E, e = equality
-            A = np.hstack([E @ S, np.zeros((E.shape[0], ns))])
-            bvec = e
-        return QuadraticProblem(P=P, q=q, G=G, h=h, A=A, b=bvec)
+        return QuadraticProblem(P=P, q=q, G=G, h=h)
 
     def _run(self, problem: QuadraticProblem, level: int = 0):
         return solve(problem, self.solver, level=level, **self.solver_options)

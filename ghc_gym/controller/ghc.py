@@ -42,7 +42,7 @@ class GHCController(Controller):
             R = np.zeros((term.jacobian.shape[0], nt * n))
             R[:, i * n : (i + 1) * n] = term.jacobian
             blocks.append((R, self._task_target(term), 1.0))
-        problem = self._qp(tick, S, blocks, n_blocks=nt, with_slack=self.limits is not None)
+        problem = self._qp(tick, S, blocks, with_slack=self.limits is not None)
         t2 = time.perf_counter()
         result = self._run(problem)
         t3 = time.perf_counter()

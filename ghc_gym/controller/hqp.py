@@ -4,11 +4,13 @@ The strict order is read from the priority matrix by rounding at 0.5
 (:func:`~ghc_gym.controller.priorities.strict_levels`); deleted tasks (``alpha_ii >= 0.5``) are
 left out. Level ``k`` minimises its tasks' costs ``||J_i qdd + Jdot_i v - xdd_i^d||^2`` plus the
 regularization of :mod:`ghc_gym.controller.base`, subject to the same equation of motion and limits
-as GHC, and keeps every higher level's optimum as equalities ``B qdd = B qdd*_{k-1}``, where ``B``
-is the orthonormal basis (Algorithm 1) of the higher levels' stacked Jacobians: an independent set
-of rows, since some task Jacobians (the elbow's) have dependent rows. The limit slacks are decided
-at the first level and kept fixed below it. Non-strict priorities cannot be expressed: they are
-rounded.
+as GHC, and keeps every higher level's optimum: ``B qdd = B qdd*_{k-1}``, where ``B`` is the
+orthonormal basis (Algorithm 1) of the higher levels' stacked Jacobians, an independent set of rows
+(the elbow's Jacobian rows are dependent). The equality is imposed by construction, writing
+``qdd = qdd*_{k-1} + Z z`` with ``Z`` an orthonormal basis of the null space of ``B``, so the
+solver sees no equality constraints and the previous optimum (``z = 0``) is always feasible. The
+limit slacks are decided at the first level and kept fixed below it. Non-strict priorities cannot
+be expressed: they are rounded.
 """
 
 from __future__ import annotations
@@ -23,9 +25,19 @@ from ghc_gym.controller.projector import orthonormal_basis
 
 __all__ = ["HQPController"]
 
-#: Relaxation of the inequalities below the first level [rad/s^2, N m]: the higher levels'
-#: optimum satisfies them only to solver tolerance.
-_CASCADE_MARGIN = 1e-7
+#: Relaxation of the inequalities below the first level [rad/s^2, N m]. The higher levels'
+#: optimum often sits on a torque bound, which leaves the lower levels a feasible set of width
+#: zero; interior-point solvers (piqp) then stall unless it is widened a little. 1e-4 N m is
+#: 0.003 % of the paper's 1.5 N m bound per level; the torque returned is clipped to the bounds.
+_CASCADE_MARGIN = 5e-5
+
+
+def _null_space(B: np.ndarray, n: int) -> np.ndarray:
+    """Orthonormal basis ``(n, n - r)`` of the null space of the orthonormal rows ``B``."""
+    if B.shape[0] == 0:
+        return np.eye(n)
+    _, _, vt = np.linalg.svd(B, full_matrices=True)
+    return vt[B.shape[0] :].T
 
 
 class HQPController(Controller):
@@ -36,7 +48,6 @@ class HQPController(Controller):
     def _solve(self, tick: _Tick):
         n = self.model.nv
         nt = self.n_tasks
-        eye = np.eye(n)
         levels = strict_levels(tick.alpha)
         qdd_task = np.full((nt, n), np.nan)
         t0 = time.perf_counter()
@@ -47,36 +58,43 @@ class HQPController(Controller):
         slack = np.zeros(n)
         n_qp = 0
         for index, level in enumerate(levels or [[]]):
-            if higher:
-                E, _ = orthonormal_basis(np.vstack(higher), self.eps)
-                if E.shape[0] == n:  # the higher levels fix qdd completely
-                    for i in level:
-                        qdd_task[i] = qdd
-                    continue
-                equality = (E, E @ qdd)
-            else:
-                equality = None
-            first = index == 0
             ta = time.perf_counter()
-            blocks = [(tick.terms[i].jacobian, self._task_target(tick.terms[i]), 1.0) for i in level]
+            first = index == 0
+            if first:
+                Z = np.eye(n)
+            else:
+                B, _ = orthonormal_basis(np.vstack(higher), self.eps)
+                Z = _null_space(B, n)
+            if Z.shape[1] == 0:  # the higher levels fix qdd completely
+                for i in level:
+                    qdd_task[i] = qdd
+                continue
+            blocks = []
+            for i in level:
+                term = tick.terms[i]
+                target = self._task_target(term)
+                if first:
+                    blocks.append((term.jacobian, target, 1.0))
+                else:
+                    blocks.append((term.jacobian @ Z, target - term.jacobian @ qdd, 1.0))
             problem = self._qp(
                 tick,
-                eye,
+                Z,
                 blocks,
-                n_blocks=1,
+                offset=None if first else qdd,
                 with_slack=first and self.limits is not None,
                 fixed_slack=fixed_slack,
-                equality=equality,
-                margin=0.0 if first else _CASCADE_MARGIN,
+                margin=_CASCADE_MARGIN * index,  # grows: each level's optimum sits on the last
             )
             tb = time.perf_counter()
             result = self._run(problem, level=index)
             assembly += tb - ta
             solve_time += result.solve_time
             n_qp += 1
-            qdd = result.x[:n]
+            k = Z.shape[1]
+            qdd = result.x[:k] if first else qdd + Z @ result.x[:k]
             if first and self.limits is not None:
-                fixed_slack = np.maximum(result.x[n:], 0.0)
+                fixed_slack = np.maximum(result.x[k:], 0.0)
                 slack = fixed_slack * self.dt
             for i in level:
                 qdd_task[i] = qdd

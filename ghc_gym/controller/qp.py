@@ -19,6 +19,11 @@ __all__ = ["DEFAULT_SOLVER", "QPResult", "QuadraticProblem", "available_solvers"
 #: The default backend.
 DEFAULT_SOLVER = "piqp"
 
+#: Backend settings applied unless overridden. piqp: with its default primal-infeasibility
+#: tolerance (1e-4) it declared some feasible but badly scaled problems infeasible (large slacks,
+#: HQP levels whose feasible set is thin); 1e-8 solved every such case found in testing.
+SOLVER_DEFAULTS: dict[str, dict] = {"piqp": {"eps_primal_inf": 1e-8}}
+
 
 def available_solvers() -> list[str]:
     """Names of the installed qpsolvers backends."""
@@ -103,7 +108,7 @@ def solve(problem: QuadraticProblem, solver: str = DEFAULT_SOLVER, level: int = 
         problem: the QP.
         solver: qpsolvers backend name.
         level: index of this QP in a cascade, carried by the exception.
-        **options: passed to the backend.
+        **options: passed to the backend, over :data:`SOLVER_DEFAULTS`.
 
     Raises:
         QPSolveError: the backend raised, found no solution, or returned non-finite values.
@@ -113,7 +118,7 @@ def solve(problem: QuadraticProblem, solver: str = DEFAULT_SOLVER, level: int = 
     )
     start = time.perf_counter()
     try:
-        sol = qpsolvers.solve_problem(qp, solver=solver, **options)
+        sol = qpsolvers.solve_problem(qp, solver=solver, **{**SOLVER_DEFAULTS.get(solver, {}), **options})
     except Exception as exc:  # noqa: BLE001 - any backend failure becomes a typed error
         raise QPSolveError(
             f"solver {solver!r} raised {type(exc).__name__}: {exc}", problem, None, solver, level

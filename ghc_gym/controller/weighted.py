@@ -65,7 +65,7 @@ class WeightedQPController(Controller):
             for term, w in zip(tick.terms, weights, strict=True)
             if w > 0.0
         ]
-        problem = self._qp(tick, np.eye(n), blocks, n_blocks=1, with_slack=self.limits is not None)
+        problem = self._qp(tick, np.eye(n), blocks, with_slack=self.limits is not None)
         t1 = time.perf_counter()
         result = self._run(problem)
         qdd = result.x[:n]

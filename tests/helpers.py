@@ -1,0 +1,47 @@
+"""Shared builders for controller tests."""
+
+import numpy as np
+
+from ghc_gym.controller import FramePositionTask, PostureTask, make_controller
+from ghc_gym.robots import get_robot
+
+SPEC = get_robot("kuka_lwr4")
+J2 = np.array([0.0, 0.0, 0.3105])  # the elbow moves on a sphere of radius 0.40 m around joint 2
+
+
+def elbow_target(direction):
+    d = np.asarray(direction, dtype=float)
+    return J2 + 0.40 * d / np.linalg.norm(d)
+
+
+def three_tasks(ee=(0.4, 0.2, 0.7), elbow=(0.3, 0.4, 0.8), posture=None):
+    return [
+        FramePositionTask("ee", "ee", ee),
+        FramePositionTask("elbow", "elbow", elbow_target(elbow)),
+        PostureTask("posture", np.zeros(7) if posture is None else posture),
+    ]
+
+
+def controller(name, preset="paper", limits=True, tasks=None, **kwargs):
+    model = SPEC.robot_model(preset)
+    lim = SPEC.limits(preset) if limits else None
+    return make_controller(name, model, tasks or three_tasks(), lim, **kwargs)
+
+
+def random_state(rng, v_scale=0.3, q_scale=0.8):
+    return rng.uniform(-q_scale, q_scale, 7) * SPEC.q_limit, rng.normal(scale=v_scale, size=7)
+
+
+def randomize_targets(ctrl, rng):
+    ee, elbow, posture = ctrl.tasks
+    ee.set_target(rng.uniform([-0.6, -0.6, 0.2], [0.6, 0.6, 1.0]))
+    elbow.set_target(elbow_target(rng.normal(size=3) + [0, 0, 1.0]))
+    posture.set_target(rng.uniform(-1, 1, 7))
+
+
+def well_conditioned(ctrl, q, threshold=0.05):
+    """Away from kinematic singularities: ee rank 3, elbow rank 2 with margin."""
+    state = ctrl.model.compute(q, np.zeros(7))
+    s_ee = np.linalg.svd(state.frame("ee").jacobian[:3], compute_uv=False)
+    s_el = np.linalg.svd(state.frame("elbow").jacobian[:3], compute_uv=False)
+    return s_ee[2] > threshold and s_el[1] > threshold
