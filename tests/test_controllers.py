@@ -175,7 +175,10 @@ def _weighted_least_squares(ctrl, q, v, alpha):
     w = task_weights(alpha, ctrl.weight_ratio)
     A_rows = [np.sqrt(wi) * t.jacobian for wi, t in zip(w, terms, strict=True)]
     y_rows = [np.sqrt(wi) * (t.desired_acceleration - t.drift) for wi, t in zip(w, terms, strict=True)]
-    A_rows += [np.sqrt(ctrl.regularization) * np.eye(7), np.sqrt(ctrl.torque_regularization) * state.mass_matrix]
+    A_rows += [
+        np.sqrt(ctrl.regularization) * np.eye(7),
+        np.sqrt(ctrl.torque_regularization) * state.mass_matrix,
+    ]
     y_rows += [-np.sqrt(ctrl.regularization) * ctrl.damping * v, np.zeros(7)]
     return np.linalg.lstsq(np.vstack(A_rows), np.concatenate(y_rows), rcond=None)[0]
 
@@ -217,7 +220,9 @@ def test_qp_equals_dense_least_squares_when_no_limit_is_active(limits, rng):
         np.testing.assert_allclose(out.diagnostics.qdd_task.ravel(), u_ref, rtol=1e-5, atol=1e-5)
         w_out = weighted.compute(q, v, alpha)
         if not w_out.diagnostics.active_limits:
-            np.testing.assert_allclose(w_out.diagnostics.qdd, _weighted_least_squares(weighted, q, v, alpha), rtol=1e-6, atol=1e-6)
+            np.testing.assert_allclose(
+                w_out.diagnostics.qdd, _weighted_least_squares(weighted, q, v, alpha), rtol=1e-6, atol=1e-6
+            )
         h_out = hqp.compute(q, v, alpha)
         order = [lvl[0] for lvl in h_out.diagnostics.levels]
         ref = _nullspace_cascade(hqp, q, v, order)

@@ -92,7 +92,9 @@ def test_zero_priorities_give_identity(seed, dims, n):
     J = rng.normal(size=(sum(dims), n))
     np.testing.assert_array_equal(generalized_projector(J, np.zeros(sum(dims))), np.eye(n))
     alpha = np.zeros((len(dims), len(dims)))
-    np.testing.assert_array_equal(generalized_projectors(J, alpha, dims), np.tile(np.eye(n), (len(dims), 1, 1)))
+    np.testing.assert_array_equal(
+        generalized_projectors(J, alpha, dims), np.tile(np.eye(n), (len(dims), 1, 1))
+    )
 
 
 @given(

@@ -267,10 +267,7 @@ class Controller(ABC):
                 tau = np.clip(tau, -self.limits.tau_max, self.limits.tau_max)
                 qdd = np.linalg.solve(state.mass_matrix, tau - state.bias + contact_torque)
         acc_err = np.array(
-            [
-                np.linalg.norm(t.jacobian @ qdd + t.drift - t.desired_acceleration)
-                for t in terms
-            ]
+            [np.linalg.norm(t.jacobian @ qdd + t.drift - t.desired_acceleration) for t in terms]
         )
         diag = ControlDiagnostics(
             controller=self.name,
@@ -291,9 +288,7 @@ class Controller(ABC):
         return ControlOutput(tau=tau, diagnostics=diag)
 
     @abstractmethod
-    def _solve(
-        self, tick: _Tick
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, dict]:
+    def _solve(self, tick: _Tick) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float, dict]:
         """Return qdd, qdd_task, slack [rad/s], number of QPs, solve time and extra diagnostics."""
 
     # ------------------------------------------------------------------ helpers

@@ -51,6 +51,4 @@ class GHCController(Controller):
         qdd = S @ u
         slack = sigma * self.dt if sigma.size else np.zeros(n)
         tick.times.update(projectors=t1 - t0, assembly=t2 - t1, solve=t3 - t2)
-        return qdd, u.reshape(nt, n), np.maximum(slack, 0.0), 1, result.solve_time, {
-            "projectors": projectors
-        }
+        return qdd, u.reshape(nt, n), np.maximum(slack, 0.0), 1, result.solve_time, {"projectors": projectors}

@@ -99,7 +99,5 @@ class HQPController(Controller):
             for i in level:
                 qdd_task[i] = qdd
                 higher.append(tick.terms[i].jacobian)
-        tick.times.update(
-            projectors=0.0, assembly=assembly, solve=time.perf_counter() - t0 - assembly
-        )
+        tick.times.update(projectors=0.0, assembly=assembly, solve=time.perf_counter() - t0 - assembly)
         return qdd, qdd_task, slack, n_qp, solve_time, {"levels": levels}

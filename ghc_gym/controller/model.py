@@ -76,8 +76,7 @@ class RobotState:
             return self.frames[name]
         except KeyError:
             raise KeyError(
-                f"frame {name!r} is not tracked by this RobotModel; tracked frames: "
-                f"{sorted(self.frames)}"
+                f"frame {name!r} is not tracked by this RobotModel; tracked frames: {sorted(self.frames)}"
             ) from None
 
 
@@ -156,9 +155,7 @@ class RobotModel:
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if q.shape != (self.nq,) or v.shape != (self.nv,):
-            raise ValueError(
-                f"q and v must have shape ({self.nq},); got {q.shape} and {v.shape}"
-            )
+            raise ValueError(f"q and v must have shape ({self.nq},); got {q.shape} and {v.shape}")
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
         mass = np.triu(data.M)

@@ -53,9 +53,7 @@ def validate_alpha(alpha: np.ndarray, n_tasks: int | None = None, name: str = "a
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or infinite entries")
     if np.any(a < 0.0) or np.any(a > 1.0):
-        raise ValueError(
-            f"{name} entries must lie in [0, 1]; got min {a.min():.6g}, max {a.max():.6g}"
-        )
+        raise ValueError(f"{name} entries must lie in [0, 1]; got min {a.min():.6g}, max {a.max():.6g}")
     return a
 
 

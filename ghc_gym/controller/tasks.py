@@ -94,7 +94,7 @@ class Task(ABC):
             dt: control period [s] (used by integrating controllers).
         """
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, most tasks have no state
         """Clear internal state (integrators); targets are kept."""
 
     def __repr__(self) -> str:
@@ -152,6 +152,7 @@ class FramePositionTask(Task):
         )
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
         ax = list(self.axes)
         jac = f.jacobian[ax]
@@ -209,6 +210,7 @@ class FrameOrientationTask(Task):
         )
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
         err = np.array(pin.log3(self.target @ f.rotation.T))
         acc = self.target_acceleration + self.kp * err + self.kd * (self.target_velocity - f.velocity[3:])
@@ -243,6 +245,7 @@ class PostureTask(Task):
         self.target = _vector(position, self.dim, "posture target")
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """See :meth:`Task.terms`."""
         n = state.q.size
         if n != self.dim:
             raise ValueError(f"posture task {self.name!r} has {self.dim} joints, robot has {n}")
@@ -323,6 +326,7 @@ class ForceTask(Task):
         self.measured_force = value
 
     def reset(self) -> None:
+        """Clear the force integrator."""
         self.integral = 0.0
 
     def commanded_force(self, dt: float) -> float:
@@ -335,11 +339,12 @@ class ForceTask(Task):
         return feedforward + self.kp * err + self.ki * self.integral
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
         jac = (self.direction @ f.jacobian[:3])[None, :]
         drift = np.array([self.direction @ f.jdot_v[:3]])
         # Lambda^-1 = J M^-1 J^T (eq. 3); solve with M instead of inverting it.
-        lam_inv = float(jac @ np.linalg.solve(state.mass_matrix, jac[0]))
+        lam_inv = float(jac[0] @ np.linalg.solve(state.mass_matrix, jac[0]))
         xd = float(self.direction @ f.velocity[:3])
         acc = np.array([lam_inv * self.commanded_force(dt) - self.kd_velocity * xd])
         return TaskTerms(jac, drift, acc, np.array([self.target - self.measured_force]))

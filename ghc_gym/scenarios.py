@@ -1,0 +1,38 @@
+"""Fixed task targets shared by the demo, the environments and the paper experiments.
+
+The paper's section 6.1 targets are not published; these are chosen like them: each target is
+reachable on its own, but they conflict (the hierarchy decides which task wins). The elbow target
+lies on the sphere of radius 0.40 m around joint 2 that the LWR elbow moves on; the end-effector
+target is farther from it (0.66 m) than the wrist can reach (at most 0.39 + 0.128 m), and the
+posture target is the straight-up pose, which satisfies neither.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["LWR_ELBOW_CENTER", "LWR_ELBOW_RADIUS", "PAPER_TARGETS", "elbow_on_sphere"]
+
+#: Joint 2 of the LWR 4+ (the centre of the elbow's sphere) [m].
+LWR_ELBOW_CENTER = np.array([0.0, 0.0, 0.3105])
+#: Distance from joint 2 to joint 4 of the LWR 4+ [m].
+LWR_ELBOW_RADIUS = 0.40
+
+
+def elbow_on_sphere(
+    direction: np.ndarray, center: np.ndarray = LWR_ELBOW_CENTER, radius: float = LWR_ELBOW_RADIUS
+) -> np.ndarray:
+    """Point of the elbow's reachable sphere in ``direction`` from its centre [m]."""
+    d = np.asarray(direction, dtype=float)
+    norm = np.linalg.norm(d)
+    if not norm > 0:
+        raise ValueError("direction must be non-zero")
+    return center + radius * d / norm
+
+
+#: End-effector, elbow and posture targets for the LWR 4+ priority-switching experiment.
+PAPER_TARGETS = {
+    "ee": np.array([0.45, 0.2, 0.6]),
+    "elbow": elbow_on_sphere(np.array([-0.5, 0.3, 0.8])),
+    "posture": np.zeros(7),
+}
