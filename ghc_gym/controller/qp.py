@@ -19,10 +19,12 @@ __all__ = ["DEFAULT_SOLVER", "QPResult", "QuadraticProblem", "available_solvers"
 #: The default backend.
 DEFAULT_SOLVER = "piqp"
 
-#: Backend settings applied unless overridden. piqp: with its default primal-infeasibility
-#: tolerance (1e-4) it declared some feasible but badly scaled problems infeasible (large slacks,
-#: HQP levels whose feasible set is thin); 1e-8 solved every such case found in testing.
-SOLVER_DEFAULTS: dict[str, dict] = {"piqp": {"eps_primal_inf": 1e-8}}
+#: Backend settings applied unless overridden. piqp: its Ruiz preconditioner made it stall or
+#: declare feasible problems infeasible when bounds of very different scales meet (velocity rows
+#: of ~1e3 rad/s^2 beside torque rows, HQP levels whose feasible set is thin); without it, piqp
+#: solved all of ~9,000 controller problems recorded along closed-loop runs (with it: 12
+#: failures), and a tighter infeasibility tolerance guards the slack-heavy cases.
+SOLVER_DEFAULTS: dict[str, dict] = {"piqp": {"preconditioner_iter": 0, "eps_primal_inf": 1e-8}}
 
 
 def available_solvers() -> list[str]:
