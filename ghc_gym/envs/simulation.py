@@ -1,8 +1,8 @@
-"""The MuJoCo side: load a robot of the suite with a limit preset and step it with torques."""
+"""The MuJoCo side: a robot of the suite in a scene, stepped with joint torques."""
 
 from __future__ import annotations
 
-from pathlib import Path
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -10,6 +10,25 @@ import numpy as np
 from ghc_gym.robots import Preset, RobotSpec, get_preset, get_robot
 
 __all__ = ["Simulation"]
+
+SceneBuilder = Callable[[mujoco.MjSpec], None]
+
+
+def _add_decor(spec: mujoco.MjSpec) -> None:
+    """Light, a visual floor and a default camera (none of them collide)."""
+    spec.worldbody.add_light(name="key", pos=[0.5, -1.0, 3.0], dir=[-0.1, 0.3, -1.0], diffuse=[0.8, 0.8, 0.8])
+    spec.worldbody.add_light(
+        name="fill", pos=[-1.5, 1.5, 2.0], dir=[0.5, -0.5, -0.6], diffuse=[0.3, 0.3, 0.3]
+    )
+    spec.worldbody.add_geom(
+        name="ground",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[2.0, 2.0, 0.05],
+        rgba=[0.82, 0.84, 0.86, 1.0],
+        contype=0,
+        conaffinity=0,
+    )
+    spec.worldbody.add_camera(name="front", pos=[2.2, -1.6, 1.5], xyaxes=[0.6, 0.8, 0.0, -0.3, 0.22, 0.93])
 
 
 class Simulation:
@@ -20,8 +39,8 @@ class Simulation:
     Args:
         robot: robot name (see :data:`ghc_gym.robots.ROBOTS`) or spec.
         preset: limit preset name (``"paper"`` or ``"real"``) or object.
-        xml: MJCF text or path to load instead of the robot's own file (a scene that includes the
-            robot's bodies, joints, sites and actuators under the same names).
+        scene: function adding bodies and geoms to the robot's ``mujoco.MjSpec`` (a contact
+            plane, an obstacle), or None.
         timestep: simulation step [s].
     """
 
@@ -29,19 +48,18 @@ class Simulation:
         self,
         robot: str | RobotSpec = "kuka_lwr4",
         preset: str | Preset = "real",
-        xml: str | Path | None = None,
+        scene: SceneBuilder | None = None,
         timestep: float = 0.001,
     ) -> None:
         self.spec = get_robot(robot) if isinstance(robot, str) else robot
         self.preset = get_preset(preset) if isinstance(preset, str) else preset
-        if xml is None:
-            self.model = mujoco.MjModel.from_xml_path(str(self.spec.mjcf_path))
-        elif isinstance(xml, Path):
-            self.model = mujoco.MjModel.from_xml_path(str(xml))
-        else:
-            self.model = mujoco.MjModel.from_xml_string(xml)
         if not np.isfinite(timestep) or timestep <= 0:
             raise ValueError(f"timestep must be positive, got {timestep!r}")
+        mjspec = mujoco.MjSpec.from_file(str(self.spec.mjcf_path))
+        _add_decor(mjspec)
+        if scene is not None:
+            scene(mjspec)
+        self.model = mjspec.compile()
         self.model.opt.timestep = float(timestep)
         self.model.opt.gravity[:] = self.preset.gravity
         self.limits = self.spec.limits(self.preset)
@@ -53,6 +71,8 @@ class Simulation:
         self.model.actuator_ctrlrange[self._act, 0] = -self.limits.tau_max
         self.model.actuator_ctrlrange[self._act, 1] = self.limits.tau_max
         self.data = mujoco.MjData(self.model)
+        self._renderer: mujoco.Renderer | None = None
+        self._force6 = np.zeros(6)
 
     @property
     def dt(self) -> float:
@@ -74,6 +94,11 @@ class Simulation:
         """``(n,)`` joint velocities [rad/s] (a copy)."""
         return self.data.qvel[self._qvel].copy()
 
+    @property
+    def bias(self) -> np.ndarray:
+        """``(n,)`` Coriolis, centrifugal and gravity torques h(q, v) [N m] (a copy)."""
+        return self.data.qfrc_bias[self._qvel].copy()
+
     def reset(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         """Reset the robot to ``q`` (and ``v``, zero by default) at time 0."""
         mujoco.mj_resetData(self.model, self.data)
@@ -93,6 +118,39 @@ class Simulation:
         self.data.ctrl[self._act] = tau
         mujoco.mj_step(self.model, self.data)
 
+    def forward(self) -> None:
+        """Recompute derived quantities after changing the state or mocap bodies by hand."""
+        mujoco.mj_forward(self.model, self.data)
+
     def site_position(self, name: str) -> np.ndarray:
         """World position of a site [m] (a copy)."""
         return self.data.site(name).xpos.copy()
+
+    def contact_force(self, geom: str) -> np.ndarray:
+        """Total force that contacts apply *on* ``geom``, in world axes [N]."""
+        gid = self.model.geom(geom).id
+        total = np.zeros(3)
+        data = self.data
+        for k in range(data.ncon):
+            con = data.contact[k]
+            if gid not in (con.geom1, con.geom2):
+                continue
+            mujoco.mj_contactForce(self.model, data, k, self._force6)
+            # The force in the contact frame acts on geom2 (from geom1); rows of frame = axes.
+            world = con.frame.reshape(3, 3).T @ self._force6[:3]
+            total += world if con.geom2 == gid else -world
+        return total
+
+    def render(self, width: int, height: int, camera: str | mujoco.MjvCamera = "front") -> np.ndarray:
+        """An RGB frame ``(height, width, 3)`` uint8 (needs an OpenGL backend, e.g. MUJOCO_GL=egl)."""
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (width, height):
+            self.close()
+            self._renderer = mujoco.Renderer(self.model, height, width)
+        self._renderer.update_scene(self.data, camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Release the renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

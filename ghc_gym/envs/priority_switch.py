@@ -1,0 +1,198 @@
+"""``ghc_gym/KukaPrioritySwitch-v0``: static conflicting targets, the hierarchy decides who wins."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
+from ghc_gym.envs.base import GHCEnv
+from ghc_gym.scenarios import PAPER_EE_TARGET, PAPER_ELBOW_DIRECTION, elbow_on_sphere
+from ghc_gym.schedules import PAPER_SCHEDULE
+
+__all__ = ["KukaPrioritySwitchEnv", "phase_weights"]
+
+#: Reward weight of a task ``k`` levels below the top of a phase's hierarchy: ``LEVEL_DECAY ** k``.
+LEVEL_DECAY = 0.3
+
+
+def phase_weights(hierarchy: str, n_tasks: int = 3) -> np.ndarray:
+    """Reward weights of a phase from its hierarchy: 1 for the top task, 0.3 below, 0.09 ..., 0 deleted."""
+    alpha = parse_hierarchy(hierarchy, n_tasks)
+    active = np.diag(alpha) < 0.5
+    above = (alpha * active[None, :]).sum(axis=1) - np.diag(alpha) * active
+    return np.where(active, LEVEL_DECAY**above, 0.0)
+
+
+class KukaPrioritySwitchEnv(GHCEnv):
+    """The paper's section 6.1 set-up: three tasks with static targets that conflict.
+
+    **Tasks** (priority-matrix order): 1 ``ee``: end-effector position (3-D), 2 ``elbow``: elbow
+    (joint 4) position (3-D), 3 ``posture``: joint posture (7-D); paper gains kp = 30, kd = 20.
+    ``posture`` cannot be deleted.
+
+    **Targets.** ``targets="paper"``: ee at (0.45, 0.2, 0.6) m, elbow on its reachable sphere
+    (centre joint 2, radius 0.40 m on the LWR) towards (-0.5, 0.3, 0.8), posture straight up.
+    ``targets="random"`` (default) draws, per episode: ee uniform in x [0.3, 0.6], y [-0.4, 0.4],
+    z [0.3, 0.8] m; the elbow on its sphere in a random upward direction, redrawn until it is
+    farther from the ee target than the wrist reaches (so the two conflict); posture uniform in
+    [-0.5, 0.5] rad per joint. Each target is reachable on its own.
+
+    **Phases and reward.** The episode is split into ``len(phase_hierarchies)`` phases of
+    ``phase_duration`` seconds. Each phase has reward weights ``w`` derived from a hierarchy
+    (:func:`phase_weights`: 1 for its top task, 0.3 and 0.09 below, 0 if deleted); by default the
+    paper's schedule ``3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3``; ``phase_hierarchies="random"``
+    draws a random strict order per phase. Reward per step:
+    ``-sum_i w_i min(e_i / s_i, 10) / sum_i w_i`` with task error norms ``e_i`` and scales
+    ``error_scales`` (0.1 m, 0.1 m, 1 rad), so no constant hierarchy is optimal.
+
+    **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9,
+    row-major), ee target (3), elbow target (3), posture target (7), the phase's reward weights (3)
+    and the fraction of the phase elapsed (1): 53 values.
+
+    **Action.** The priorities (see :class:`~ghc_gym.envs.base.GHCEnv`): pairwise 3 pair values +
+    2 activations (ee, elbow) = 5; full 8; without deletion 3 (pairwise) or 6 (full).
+
+    **Episode end.** Truncated after 2500 steps (50 s: the paper's five 10 s phases); terminated
+    if a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound.
+
+    **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``targets``,
+    ``phase_duration`` [s], ``phase_hierarchies`` (a ``=>``-separated string, or "random"),
+    ``error_scales`` and ``initial_hierarchy`` (the priorities at reset, default ``"1>2>3"``).
+    ``reset(options={"targets": {...}})`` may set any of the targets by name.
+
+    **Version history.** v0: first release.
+    """
+
+    def __init__(
+        self,
+        *,
+        targets: str = "random",
+        phase_duration: float = 10.0,
+        phase_hierarchies: str = PAPER_SCHEDULE,
+        error_scales: tuple[float, float, float] = (0.1, 0.1, 1.0),
+        initial_hierarchy: str = "1>2>3",
+        **kwargs: Any,
+    ) -> None:
+        if targets not in ("random", "paper"):
+            raise ValueError(f"targets must be 'random' or 'paper', got {targets!r}")
+        if not np.isfinite(phase_duration) or phase_duration <= 0:
+            raise ValueError(f"phase_duration must be positive [s], got {phase_duration!r}")
+        scales = np.array(error_scales, dtype=float)
+        if scales.shape != (3,) or np.any(scales <= 0):
+            raise ValueError(f"error_scales must be 3 positive numbers, got {error_scales!r}")
+        self.targets_mode = targets
+        self.phase_duration = float(phase_duration)
+        self.phase_hierarchies = phase_hierarchies
+        if phase_hierarchies == "random":
+            self._phase_list = None
+            self._n_phases = 5
+        else:
+            self._phase_list = [p.strip() for p in phase_hierarchies.split("=>")]
+            self._n_phases = len(self._phase_list)
+            for p in self._phase_list:
+                parse_hierarchy(p, 3)  # validates
+        self.error_scales = scales
+        parse_hierarchy(initial_hierarchy, 3)
+        self.initial_hierarchy = initial_hierarchy
+        self._weights = np.tile(phase_weights("1>2>3"), (self._n_phases, 1))
+        self._own_kwargs = dict(
+            targets=targets,
+            phase_duration=phase_duration,
+            phase_hierarchies=phase_hierarchies,
+            error_scales=tuple(error_scales),
+            initial_hierarchy=initial_hierarchy,
+        )
+        super().__init__(**kwargs)
+
+    # ------------------------------------------------------------------ hooks
+    def _pickle_kwargs(self) -> dict[str, Any]:
+        return self._own_kwargs
+
+    def _make_tasks(self) -> list[Task]:
+        spec = self.robot
+        self._elbow_center, self._elbow_radius, self._wrist_reach = self._arm_geometry()
+        self._ee_task = FramePositionTask("ee", spec.ee_site, PAPER_EE_TARGET)
+        self._elbow_task = FramePositionTask(
+            "elbow",
+            spec.elbow_site,
+            elbow_on_sphere(PAPER_ELBOW_DIRECTION, self._elbow_center, self._elbow_radius),
+        )
+        self._posture_task = PostureTask("posture", np.zeros(spec.n_joints))
+        return [self._ee_task, self._elbow_task, self._posture_task]
+
+    def _arm_geometry(self) -> tuple[np.ndarray, float, float]:
+        """Joint 2 position, joint 2 to elbow distance, and elbow to ee distance at zero pose."""
+        self.sim.reset(np.zeros(self.robot.n_joints))
+        center = self.sim.data.xanchor[self.sim.model.joint("joint2").id].copy()
+        elbow = self.sim.site_position(self.robot.elbow_site)
+        ee = self.sim.site_position(self.robot.ee_site)
+        return center, float(np.linalg.norm(elbow - center)), float(np.linalg.norm(ee - elbow))
+
+    def _draw_targets(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        if self.targets_mode == "paper":
+            return {
+                "ee": PAPER_EE_TARGET.copy(),
+                "elbow": elbow_on_sphere(PAPER_ELBOW_DIRECTION, self._elbow_center, self._elbow_radius),
+                "posture": np.zeros(self.robot.n_joints),
+            }
+        ee = rng.uniform([0.3, -0.4, 0.3], [0.6, 0.4, 0.8])
+        for _ in range(1000):
+            direction = rng.normal(size=3)
+            direction[2] = abs(direction[2]) + 0.3
+            elbow = elbow_on_sphere(direction, self._elbow_center, self._elbow_radius)
+            if np.linalg.norm(elbow - ee) > self._wrist_reach + 0.05:
+                break
+        posture = rng.uniform(-0.5, 0.5, self.robot.n_joints)
+        return {"ee": ee, "elbow": elbow, "posture": posture}
+
+    def _draw_weights(self, rng: np.random.Generator) -> np.ndarray:
+        if self._phase_list is not None:
+            return np.array([phase_weights(p) for p in self._phase_list])
+        orders = [">".join(str(i + 1) for i in rng.permutation(3)) for _ in range(self._n_phases)]
+        return np.array([phase_weights(p) for p in orders])
+
+    def _reset_episode(
+        self, rng: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        targets = self._draw_targets(rng)
+        targets.update({k: np.asarray(v, dtype=float) for k, v in options.pop("targets", {}).items()})
+        self._ee_task.set_target(targets["ee"])
+        self._elbow_task.set_target(targets["elbow"])
+        self._posture_task.set_target(targets["posture"])
+        self._weights = self._draw_weights(rng)
+        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; known: targets, hierarchy")
+        q0 = self.robot.home + rng.uniform(-0.05, 0.05, self.robot.n_joints)
+        return q0, parse_hierarchy(hierarchy, 3)
+
+    @property
+    def phase(self) -> int:
+        """Index of the current reward phase."""
+        return min(int(self.time / self.phase_duration + 1e-9), self._n_phases - 1)
+
+    @property
+    def reward_weights(self) -> np.ndarray:
+        """Reward weights of the current phase ``(3,)``."""
+        return self._weights[self.phase].copy()
+
+    def _extra_observation(self) -> np.ndarray:
+        progress = (self.time - self.phase * self.phase_duration) / self.phase_duration
+        return np.concatenate(
+            [
+                self._ee_task.target,
+                self._elbow_task.target,
+                self._posture_task.target,
+                self.reward_weights,
+                [min(progress, 1.0)],
+            ]
+        )
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        errors = np.array([np.linalg.norm(e) for e in self._task_errors()])
+        w = self._weights[self.phase]
+        scaled = np.minimum(errors / self.error_scales, 10.0)
+        terms = {f"error_{t.name}": float(-w[i] * scaled[i] / w.sum()) for i, t in enumerate(self.tasks)}
+        return sum(terms.values()), terms
