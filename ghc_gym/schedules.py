@@ -101,3 +101,43 @@ class Schedule:
     def __repr__(self) -> str:
         body = ", ".join(f"{t:g}s: {lab}" for t, lab in zip(self.times, self.labels, strict=True))
         return f"Schedule([{body}], transition_time={self.transition_time:g})"
+
+
+class SchedulePolicy:
+    """Play a :class:`Schedule` in an env, with the ``predict`` interface of stable-baselines3.
+
+    At each call it returns the action (``"alpha"`` mode) commanding the hierarchy of the phase in
+    force at the env's current time; the env performs the eq. 15 transition per control tick with
+    its ``transition_time``, which must equal the schedule's (so transitions shorter than a policy
+    step, like the paper's 0.005 s, are resolved at the control rate). Phase changes take effect
+    at the first policy step at or after their time.
+
+    Args:
+        schedule: the schedule to play.
+        env: the environment (wrappers are looked through).
+
+    Raises:
+        ValueError: the env is not in ``"alpha"`` mode, has another number of tasks, or another
+            ``transition_time``.
+    """
+
+    def __init__(self, schedule: Schedule, env) -> None:
+        base = env.unwrapped
+        if getattr(base, "action_mode", None) != "alpha":
+            raise ValueError("SchedulePolicy needs an env with action_mode='alpha'")
+        if len(base.task_names) != schedule.n_tasks:
+            raise ValueError(f"schedule is for {schedule.n_tasks} tasks, the env has {len(base.task_names)}")
+        if not np.isclose(base.transition_time, schedule.transition_time):
+            raise ValueError(
+                f"the env's transition_time ({base.transition_time} s) must equal the schedule's "
+                f"({schedule.transition_time} s): create the env with "
+                f"transition_time={schedule.transition_time}"
+            )
+        self.schedule = schedule
+        self.env = base
+        self._actions = [base.encode_action(a) for a in schedule.targets]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Return ``(action, state)`` like a stable-baselines3 model (``observation`` is unused)."""
+        index = self.schedule.phase_index(self.env.time + 1e-9)
+        return self._actions[index].copy(), state

@@ -204,6 +204,10 @@ class GHCEnv(gym.Env, EzPickle):
     def _reward(self) -> tuple[float, dict[str, float]]:
         """Reward of the last env step and its terms."""
 
+    def _extra_info(self) -> dict[str, Any]:
+        """Env-specific ``info`` entries of a step."""
+        return {}
+
     def _terminate(self) -> tuple[bool, str]:
         """Whether the episode ends (beyond the common unsafe-state check), and why."""
         return False, ""
@@ -322,6 +326,7 @@ class GHCEnv(gym.Env, EzPickle):
             "action_clipped": clipped,
             "time": self.time,
         }
+        info.update(self._extra_info())
         self.last_timing = {"solve_time": solve_time, "controller_time": controller_time}
         if self.report_timing:
             info.update(self.last_timing)
@@ -405,8 +410,11 @@ class GHCEnv(gym.Env, EzPickle):
         }
 
     def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Generous finite bounds: joints +-2 pi rad, velocities +-100 rad/s, errors and
-        env-specific entries +-OBS_BOUND, priorities [0, 1]."""
+        """Generous finite bounds for the observation.
+
+        Joints +-2 pi rad, velocities +-100 rad/s, errors and env-specific entries +-OBS_BOUND,
+        priorities [0, 1].
+        """
         n = self.robot.n_joints
         nt = len(self.tasks)
         extra_low, extra_high = self._extra_observation_bounds()

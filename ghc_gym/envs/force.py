@@ -1,0 +1,174 @@
+"""``ghc_gym/KukaForce-v0``: reach a table and push on it with a desired force (paper, section 6.2)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
+from ghc_gym.controller.contact_tasks import HybridForcePositionTask
+from ghc_gym.envs.base import GHCEnv
+
+__all__ = ["KukaForceEnv"]
+
+#: Table top height [m] and centre of its top face.
+TABLE_HEIGHT = 0.25
+TABLE_CENTER = np.array([-0.6, 0.0])
+TABLE_HALF_SIZE = np.array([0.25, 0.3])
+#: Start posture: the end effector above the table target, the tool pointing up.
+START_POSTURE = np.array([0.0, 0.3, 0.0, -1.5, 0.0, -0.9, 0.0])
+#: Posture target: the tool pointing down onto the table.
+DOWN_POSTURE = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 0.8, 0.0])
+#: Desired force per preset [N]: within what 1.5 N m (paper) or the datasheet torques allow.
+DESIRED_FORCE = {"paper": 2.0, "real": 10.0}
+
+
+class KukaForceEnv(GHCEnv):
+    """Reach a table, then push on it with a desired vertical force.
+
+    **Scene.** A table whose top is at z = 0.25 m, centred at (-0.6, 0) m (0.5 x 0.6 m). Only the
+    tool-tip sphere (radius 0.01 m) collides with it.
+
+    **Tasks.** 1 ``ee``: hybrid end-effector task (:class:`HybridForcePositionTask`): horizontal
+    position (task 1a) always; vertically a motion task towards 0.01 m below the table top until
+    the measured contact force exceeds ``contact_threshold`` (0.1 N), then a force task (1b)
+    through eq. 3 with PI + feed-forward on the measured force. 2 ``elbow``: elbow position held
+    at its start position. 3 ``posture``: the tool pointing down. The episode starts with the end
+    effector above the target, the tool pointing up, and the hierarchy ``2>1>3`` (elbow dominant);
+    the paper switches to ``1>2>3``.
+
+    **Contact.** MuJoCo's contact force on the tool tip is measured every tick, passed to the
+    controller's equation of motion as ``J_c^T w`` (``w`` the force of the table on the robot,
+    world axes, ``J_c`` the tool tip's translational Jacobian), and to the force task as the force
+    the robot exerts downwards (positive = pushing). Desired force: ``desired_force`` [N], by
+    default 2 N under ``preset="paper"`` (1.5 N m torques) and 10 N under ``"real"``.
+
+    **Reward.** ``-(w_xy |e_xy| / 0.01 m + w_f |f - f*| / f* + w_elbow |e_elbow| / 0.1 m)`` with
+    ``reward_weights = (1, 1, 0.1)``; terms in ``info["reward_terms"]``; ``info["contact_force"]``
+    [N] and ``info["in_contact"]`` (force row active).
+
+    **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9), the
+    table target (3), desired force, measured force [N] and the contact flag: 42 values.
+
+    **Action.** As in every ghc_gym env: 5 values (pairwise), 8 (full).
+
+    **Episode end.** Truncated after 500 steps (10 s). Terminated on unsafe joint states or a
+    contact force above 20 times the desired force.
+
+    **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``desired_force`` [N],
+    ``contact_threshold`` [N], ``reward_weights``, ``target`` ((x, y) on the table [m]) and
+    ``initial_hierarchy``.
+
+    **Version history.** v0: first release.
+    """
+
+    def __init__(
+        self,
+        *,
+        desired_force: float | None = None,
+        contact_threshold: float = 0.1,
+        reward_weights: tuple[float, float, float] = (1.0, 1.0, 0.1),
+        target: tuple[float, float] = (-0.6, 0.0),
+        initial_hierarchy: str = "2>1>3",
+        **kwargs: Any,
+    ) -> None:
+        preset = kwargs.get("preset", "paper")
+        self.desired_force = float(DESIRED_FORCE.get(preset, 2.0) if desired_force is None else desired_force)
+        if not self.desired_force > 0:
+            raise ValueError(f"desired_force must be positive [N], got {desired_force!r}")
+        self.contact_threshold = float(contact_threshold)
+        self.reward_weights = np.array(reward_weights, dtype=float)
+        if self.reward_weights.shape != (3,) or np.any(self.reward_weights < 0):
+            raise ValueError("reward_weights must be 3 non-negative numbers")
+        xy = np.array(target, dtype=float)
+        if xy.shape != (2,) or np.any(np.abs(xy - TABLE_CENTER) > TABLE_HALF_SIZE):
+            raise ValueError(f"target must be (x, y) on the table {TABLE_CENTER} +- {TABLE_HALF_SIZE}")
+        self.target_xy = xy
+        parse_hierarchy(initial_hierarchy, 3)
+        self.initial_hierarchy = initial_hierarchy
+        self.measured_force = 0.0
+        self._own_kwargs = dict(
+            desired_force=desired_force,
+            contact_threshold=contact_threshold,
+            reward_weights=tuple(reward_weights),
+            target=tuple(target),
+            initial_hierarchy=initial_hierarchy,
+        )
+        super().__init__(**kwargs)
+
+    def _pickle_kwargs(self) -> dict[str, Any]:
+        return self._own_kwargs
+
+    def _scene_builder(self):
+        def build(spec: mujoco.MjSpec) -> None:
+            spec.worldbody.add_geom(
+                name="table",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[TABLE_CENTER[0], TABLE_CENTER[1], TABLE_HEIGHT - 0.05],
+                size=[TABLE_HALF_SIZE[0], TABLE_HALF_SIZE[1], 0.05],
+                rgba=[0.55, 0.45, 0.35, 1.0],
+                contype=1,
+                conaffinity=1,
+            )
+
+        return build
+
+    def _make_tasks(self) -> list[Task]:
+        spec = self.robot
+        target = np.array([*self.target_xy, TABLE_HEIGHT - 0.01])
+        self._ee_task = HybridForcePositionTask(
+            "ee", spec.ee_site, target, [0.0, 0.0, -1.0], self.desired_force, self.contact_threshold
+        )
+        self._elbow_task = FramePositionTask("elbow", spec.elbow_site, np.zeros(3))
+        self._posture_task = PostureTask("posture", DOWN_POSTURE[: spec.n_joints])
+        return [self._ee_task, self._elbow_task, self._posture_task]
+
+    def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
+        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; known: hierarchy")
+        q0 = START_POSTURE[: self.robot.n_joints] + rng.uniform(-0.02, 0.02, self.robot.n_joints)
+        self.sim.reset(q0)
+        self._elbow_task.set_target(self.sim.site_position(self.robot.elbow_site))
+        self._ee_task.reset()
+        self.measured_force = 0.0
+        return q0, parse_hierarchy(hierarchy, 3)
+
+    def _before_tick(self) -> None:
+        self._wrench = self.sim.contact_force("tool_tip")  # force of the table on the robot
+        self.measured_force = float(self._wrench[2])  # pushing down = table pushing up
+        self._ee_task.set_measured_force(self.measured_force)
+
+    def _contact(self):
+        if not np.any(self._wrench):
+            return None
+        state = self.controller.model.compute(self.sim.q, self.sim.v)
+        return state.frame(self.robot.ee_site).jacobian[:3], self._wrench
+
+    def _extra_info(self) -> dict[str, Any]:
+        return {"contact_force": self.measured_force, "in_contact": bool(self._ee_task.in_contact)}
+
+    def _extra_observation(self) -> np.ndarray:
+        return np.array(
+            [*self._ee_task.target, self.desired_force, self.measured_force, float(self._ee_task.in_contact)]
+        )
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        errors = self._task_errors()
+        e_xy = float(np.linalg.norm(errors[0][:2]))
+        e_f = abs(self.measured_force - self.desired_force) / self.desired_force
+        e_el = float(np.linalg.norm(errors[1]))
+        w = self.reward_weights
+        terms = {
+            "horizontal_error": -w[0] * min(e_xy / 0.01, 10.0),
+            "force_error": -w[1] * min(e_f, 10.0),
+            "elbow_error": -w[2] * min(e_el / 0.1, 10.0),
+        }
+        return sum(terms.values()), terms
+
+    def _terminate(self) -> tuple[bool, str]:
+        if self.measured_force > 20.0 * self.desired_force:
+            return True, "contact force above 20 times the desired force"
+        return False, ""

@@ -1,0 +1,106 @@
+"""``ghc_gym/KukaLemniscate-v0``: the end effector tracks a lemniscate; elbow and posture compete."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ghc_gym.controller import TRACKING_GAINS, FramePositionTask, Task
+from ghc_gym.envs.priority_switch import KukaPrioritySwitchEnv
+
+__all__ = ["KukaLemniscateEnv", "lemniscate"]
+
+
+def lemniscate(
+    t: float, center: np.ndarray, size: float, period: float = 2 * np.pi
+) -> tuple[np.ndarray, ...]:
+    """Lemniscate of Bernoulli in the vertical y-z plane through ``center``.
+
+    ``p(s) = center + size * (0, cos s, sin s cos s) / (1 + sin^2 s)`` with ``s = 2 pi t / period``.
+
+    Returns:
+        Position [m], velocity [m/s] and acceleration [m/s^2], each ``(3,)``.
+    """
+    w = 2 * np.pi / period
+    s = w * t
+    sn, cs = np.sin(s), np.cos(s)
+    den = 1.0 + sn * sn
+    y, z = cs / den, sn * cs / den
+    # Derivatives with respect to s (closed form), then the chain rule.
+    dden = 2 * sn * cs
+    dy = (-sn * den - cs * dden) / den**2
+    dz = ((cs * cs - sn * sn) * den - sn * cs * dden) / den**2
+    ddden = 2 * (cs * cs - sn * sn)
+    ddy = (
+        (-cs * den - sn * dden - (-sn * dden + cs * ddden)) * den - (-sn * den - cs * dden) * 2 * dden
+    ) / den**3
+    num_z = (cs * cs - sn * sn) * den - sn * cs * dden
+    dnum_z = -4 * sn * cs * den + (cs * cs - sn * sn) * dden - (cs * cs - sn * sn) * dden - sn * cs * ddden
+    ddz = (dnum_z * den - num_z * 2 * dden) / den**3
+    c = np.asarray(center, dtype=float)
+    pos = c + size * np.array([0.0, y, z])
+    vel = size * w * np.array([0.0, dy, dz])
+    acc = size * w * w * np.array([0.0, ddy, ddz])
+    return pos, vel, acc
+
+
+class KukaLemniscateEnv(KukaPrioritySwitchEnv):
+    """The end effector tracks a lemniscate of orbital period 2 pi s (paper, section 6.1, Fig. 6).
+
+    **Tasks.** As in :class:`~ghc_gym.envs.priority_switch.KukaPrioritySwitchEnv`, but task 1
+    ``ee`` tracks ``lemniscate(t)`` (feed-forward velocity and acceleration, kp = 100, kd = 20):
+    a lemniscate of Bernoulli in the vertical plane x = 0.45 m, centred at (0.45, 0, 0.6) m,
+    half-width ``size`` = 0.2 m. The elbow target and the posture target are static and compete
+    with it (``targets="paper"``: as in the priority-switching env; ``"random"``: drawn the same way).
+    Under the default ``preset="paper"`` (|v| <= 1.2 rad/s, |tau| <= 1.5 N m, no gravity) the limits
+    bind.
+
+    **Reward, observation, action, phases.** As in the priority-switching env (phase weights from
+    the paper's schedule by default), with the end-effector error scale 0.02 m; the observation's
+    end-effector target is the current point of the lemniscate. 53 values; action size 5
+    (pairwise).
+
+    **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate.
+
+    **Arguments.** Those of the priority-switching env (``error_scales`` default
+    (0.02, 0.1, 1.0)), plus ``center`` [m], ``size`` [m] and ``period`` [s].
+
+    **Version history.** v0: first release.
+    """
+
+    def __init__(
+        self,
+        *,
+        center: tuple[float, float, float] = (0.45, 0.0, 0.6),
+        size: float = 0.2,
+        period: float = 2 * np.pi,
+        error_scales: tuple[float, float, float] = (0.02, 0.1, 1.0),
+        **kwargs: Any,
+    ) -> None:
+        self.center = np.array(center, dtype=float)
+        if self.center.shape != (3,):
+            raise ValueError(f"center must be a 3-vector [m], got {center!r}")
+        if not size > 0 or not period > 0:
+            raise ValueError("size [m] and period [s] must be positive")
+        self.size = float(size)
+        self.period = float(period)
+        self._lemniscate_kwargs = dict(center=tuple(center), size=size, period=period)
+        super().__init__(error_scales=error_scales, **kwargs)
+
+    def _pickle_kwargs(self) -> dict[str, Any]:
+        return {**super()._pickle_kwargs(), **self._lemniscate_kwargs}
+
+    def _make_tasks(self) -> list[Task]:
+        tasks = super()._make_tasks()
+        kp, kd = TRACKING_GAINS
+        self._ee_task = FramePositionTask("ee", self.robot.ee_site, self.center, kp=kp, kd=kd)
+        return [self._ee_task, *tasks[1:]]
+
+    def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
+        q0, alpha = super()._reset_episode(rng, options)
+        self._ee_task.set_target(*lemniscate(0.0, self.center, self.size, self.period))
+        return q0, alpha
+
+    def _before_tick(self) -> None:
+        self._ee_task.set_target(*lemniscate(self.time, self.center, self.size, self.period))

@@ -1,0 +1,183 @@
+"""``ghc_gym/KukaObstacle-v0``: a moving obstacle crosses the end effector's path."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
+from ghc_gym.controller.contact_tasks import DistanceTask
+from ghc_gym.envs.base import GHCEnv
+
+__all__ = ["KukaObstacleEnv"]
+
+OBSTACLE_RADIUS = 0.08
+TOOL_RADIUS = 0.01
+
+
+class KukaObstacleEnv(GHCEnv):
+    """Reach and hold a target while a sphere sweeps back and forth through it.
+
+    **Scene.** A sphere of radius 0.08 m (a mocap body, visual only) moves as
+    ``c + amplitude * sin(2 pi t / period + phase) * axis`` through the end-effector target ``c``;
+    ``axis`` is a random horizontal direction and ``phase`` random per episode
+    (``obstacle="fixed"``: along y, phase 0).
+
+    **Tasks.** 1 ``avoid``: keep the end effector at least ``safe_distance`` (0.2 m) from the
+    sphere's centre (:class:`~ghc_gym.controller.contact_tasks.DistanceTask`, kp = 100, kd = 20);
+    2 ``ee``: end-effector position; 3 ``posture``. ``avoid`` and ``ee`` can be deleted.
+
+    **Reward.** ``-(w_ee e_ee / 0.1 m + w_posture e_posture / 1 rad) - collision_penalty * [hit]``,
+    ``hit`` when the tool tip is inside the sphere (distance below 0.09 m) at any tick of the step;
+    weights (1, 0.05), penalty 50 per step. Terms in ``info["reward_terms"]``;
+    ``info["collision"]`` flags a hit and ``info["obstacle_distance"]`` is the distance [m].
+
+    **A good schedule.** Far from the obstacle, the avoidance task should be deleted or below the
+    end-effector task: ranked on top it still damps motion along the line to the obstacle and the
+    end effector cannot settle. When the sphere comes near (within ~0.25 m), raise avoidance to the
+    top (``1>2>3``) and let the end effector yield; lower it again once it has passed (``2>3`` or
+    ``2>1>3``). No fixed strict order does both. :meth:`scripted_hierarchy` implements this rule.
+
+    **Observation** (flat): q (7), v (7), task errors (1 + 3 + 7), priority matrix (9), ee target
+    (3), obstacle position (3) and velocity (3), distance from the tool to the obstacle (1): 44.
+
+    **Action.** Pairwise: 3 pair values + 2 activations = 5; full: 8.
+
+    **Episode end.** Truncated after 1000 steps (20 s); unsafe joint states terminate.
+
+    **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``obstacle`` ("random" or
+    "fixed"), ``amplitude`` [m], ``period`` [s], ``safe_distance`` [m], ``collision_penalty``,
+    ``reward_weights`` and ``initial_hierarchy``.
+
+    **Version history.** v0: first release.
+    """
+
+    def __init__(
+        self,
+        *,
+        obstacle: str = "random",
+        amplitude: float = 0.45,
+        period: float = 6.0,
+        safe_distance: float = 0.15,
+        collision_penalty: float = 50.0,
+        reward_weights: tuple[float, float] = (1.0, 0.05),
+        initial_hierarchy: str = "2>1>3",
+        **kwargs: Any,
+    ) -> None:
+        if obstacle not in ("random", "fixed"):
+            raise ValueError(f"obstacle must be 'random' or 'fixed', got {obstacle!r}")
+        for label, value in (("amplitude", amplitude), ("period", period), ("safe_distance", safe_distance)):
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{label} must be positive, got {value!r}")
+        self.obstacle_mode = obstacle
+        self.amplitude = float(amplitude)
+        self.period = float(period)
+        self.safe_distance = float(safe_distance)
+        self.collision_penalty = float(collision_penalty)
+        self.reward_weights = np.array(reward_weights, dtype=float)
+        parse_hierarchy(initial_hierarchy, 3)
+        self.initial_hierarchy = initial_hierarchy
+        self._center = np.array([0.45, 0.0, 0.55])
+        self._axis = np.array([0.0, 1.0, 0.0])
+        self._phase = 0.0
+        self._own_kwargs = dict(
+            obstacle=obstacle,
+            amplitude=amplitude,
+            period=period,
+            safe_distance=safe_distance,
+            collision_penalty=collision_penalty,
+            reward_weights=tuple(reward_weights),
+            initial_hierarchy=initial_hierarchy,
+        )
+        super().__init__(**kwargs)
+        self._mocap = self.sim.model.body("obstacle").mocapid[0]
+
+    def _pickle_kwargs(self) -> dict[str, Any]:
+        return self._own_kwargs
+
+    def _scene_builder(self):
+        def build(spec: mujoco.MjSpec) -> None:
+            body = spec.worldbody.add_body(name="obstacle", pos=[0.45, 0.0, 0.55], mocap=True)
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[OBSTACLE_RADIUS, 0.0, 0.0],
+                rgba=[0.15, 0.35, 0.9, 0.6],
+                contype=0,
+                conaffinity=0,
+            )
+
+        return build
+
+    def _make_tasks(self) -> list[Task]:
+        spec = self.robot
+        self._avoid_task = DistanceTask("avoid", spec.ee_site, self.safe_distance)
+        self._ee_task = FramePositionTask("ee", spec.ee_site, self._center)
+        self._posture_task = PostureTask("posture", spec.home)
+        return [self._avoid_task, self._ee_task, self._posture_task]
+
+    def obstacle_state(self, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle centre [m] and velocity [m/s] at time ``t`` (now by default)."""
+        t = self.time if t is None else t
+        w = 2 * np.pi / self.period
+        s = w * t + self._phase
+        return self._center + self.amplitude * np.sin(s) * self._axis, self.amplitude * w * np.cos(
+            s
+        ) * self._axis
+
+    def scripted_hierarchy(self, near: float = 0.25) -> str:
+        """The rule of a good schedule: avoidance on top when the obstacle is within ``near`` [m]."""
+        p, _ = self.obstacle_state()
+        d = np.linalg.norm(self.sim.site_position(self.robot.ee_site) - p)
+        return "1>2>3" if d < near else "2>3"
+
+    def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
+        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; known: hierarchy")
+        if self.obstacle_mode == "random":
+            self._center = rng.uniform([0.35, -0.2, 0.45], [0.55, 0.2, 0.65])
+            angle = rng.uniform(0, np.pi)
+            self._axis = np.array([np.cos(angle), np.sin(angle), 0.0])
+            self._phase = rng.uniform(0, 2 * np.pi)
+        else:
+            self._center = np.array([0.45, 0.0, 0.55])
+            self._axis = np.array([0.0, 1.0, 0.0])
+            self._phase = 0.0
+        self._ee_task.set_target(self._center)
+        self._collisions = 0
+        q0 = self.robot.home + rng.uniform(-0.05, 0.05, self.robot.n_joints)
+        return q0, parse_hierarchy(hierarchy, 3)
+
+    def _before_tick(self) -> None:
+        p, v = self.obstacle_state()
+        self.sim.data.mocap_pos[self._mocap] = p
+        self._avoid_task.set_obstacle(p, v)
+
+    def _distance(self) -> float:
+        p, _ = self.obstacle_state()
+        return float(np.linalg.norm(self.sim.site_position(self.robot.ee_site) - p))
+
+    def _after_tick(self) -> None:
+        self._collisions += self._distance() < OBSTACLE_RADIUS + TOOL_RADIUS
+
+    def _extra_info(self) -> dict[str, Any]:
+        return {"collision": bool(getattr(self, "_last_hit", False)), "obstacle_distance": self._distance()}
+
+    def _extra_observation(self) -> np.ndarray:
+        p, v = self.obstacle_state()
+        return np.concatenate([self._ee_task.target, p, v, [self._distance()]])
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        errors = self._task_errors()
+        w = self.reward_weights
+        hit = self._collisions > 0
+        self._collisions = 0
+        self._last_hit = hit
+        terms = {
+            "error_ee": -w[0] * min(float(np.linalg.norm(errors[1])) / 0.1, 10.0),
+            "error_posture": -w[1] * min(float(np.linalg.norm(errors[2])), 10.0),
+            "collision": -self.collision_penalty * float(hit),
+        }
+        return sum(terms.values()), terms
