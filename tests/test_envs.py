@@ -255,3 +255,22 @@ def test_readme_env_table_matches_registry():
         max_steps = env.spec.max_episode_steps
         assert steps.startswith(f"{max_steps} ") and f"({max_steps * base.dt:g} s)" in steps
         assert rates == f"{1 / base.sim.dt:g} Hz / {1 / base.dt:g} Hz"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip(env_id):
+    import pickle
+
+    env = make(env_id, preset="real", control_substeps=10).unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.control_substeps == 10 and clone.preset == "real"
+    np.testing.assert_array_equal(clone.reset(seed=5)[0], env.reset(seed=5)[0])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_iiwa14_robot(env_id):
+    env = make(env_id, robot="kuka_iiwa14", preset="real")
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, _, terminated, _, info = env.step(env.unwrapped.encode_action("1>2>3"))
+    assert np.all(np.isfinite(obs)) and not terminated and not info["fallback"]

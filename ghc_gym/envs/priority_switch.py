@@ -14,11 +14,11 @@ from ghc_gym.schedules import PAPER_SCHEDULE
 __all__ = ["KukaPrioritySwitchEnv", "phase_weights"]
 
 #: Reward weight of a task ``k`` levels below the top of a phase's hierarchy: ``LEVEL_DECAY ** k``.
-LEVEL_DECAY = 0.3
+LEVEL_DECAY = 0.1
 
 
 def phase_weights(hierarchy: str, n_tasks: int = 3) -> np.ndarray:
-    """Reward weights of a phase from its hierarchy: 1 for the top task, 0.3 below, 0.09 ..., 0 deleted."""
+    """Reward weights of a phase from its hierarchy: 1 for the top task, 0.1 below, 0.01 ..., 0 deleted."""
     alpha = parse_hierarchy(hierarchy, n_tasks)
     active = np.diag(alpha) < 0.5
     above = (alpha * active[None, :]).sum(axis=1) - np.diag(alpha) * active
@@ -41,7 +41,7 @@ class KukaPrioritySwitchEnv(GHCEnv):
 
     **Phases and reward.** The episode is split into ``len(phase_hierarchies)`` phases of
     ``phase_duration`` seconds. Each phase has reward weights ``w`` derived from a hierarchy
-    (:func:`phase_weights`: 1 for its top task, 0.3 and 0.09 below, 0 if deleted); by default the
+    (:func:`phase_weights`: 1 for its top task, 0.1 and 0.01 below, 0 if deleted); by default the
     paper's schedule ``3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3``; ``phase_hierarchies="random"``
     draws a random strict order per phase. Reward per step:
     ``-sum_i w_i min(e_i / s_i, 10) / sum_i w_i`` with task error norms ``e_i`` and scales
