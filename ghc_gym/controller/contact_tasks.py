@@ -31,6 +31,8 @@ class HybridForcePositionTask(Task):
         direction: ``(3,)`` pushing direction.
         desired_force: ``f*`` [N] once in contact.
         contact_threshold: measured force [N] above which the force row takes over.
+        release_ticks: consecutive updates below the threshold after which the motion row
+            returns (hysteresis: a bouncing contact does not flip the row every tick).
         kp: position stiffness [s^-2].
         kd: position damping [s^-1].
         force_gains: keyword arguments of the inner :class:`ForceTask` (``kp``, ``ki``,
@@ -45,6 +47,7 @@ class HybridForcePositionTask(Task):
         direction: Sequence[float] | np.ndarray,
         desired_force: float,
         contact_threshold: float = 0.1,
+        release_ticks: int = 50,
         kp: float = STATIC_GAINS[0],
         kd: float = STATIC_GAINS[1],
         force_gains: dict | None = None,
@@ -59,8 +62,12 @@ class HybridForcePositionTask(Task):
         self.kp = _gain(kp, "kp")
         self.kd = _gain(kd, "kd")
         self.contact_threshold = _gain(contact_threshold, "contact_threshold")
+        if int(release_ticks) < 1:
+            raise ValueError(f"release_ticks must be >= 1, got {release_ticks!r}")
+        self.release_ticks = int(release_ticks)
         self.set_target(target)
         self.in_contact = False
+        self._below = 0
 
     def set_target(self, position: Sequence[float] | np.ndarray) -> None:
         """Set the target position ``(3,)`` [m]."""
@@ -71,14 +78,26 @@ class HybridForcePositionTask(Task):
         self.force.set_target(force)
 
     def set_measured_force(self, force: float) -> None:
-        """Measured force the robot exerts along ``direction`` [N]; switches the third row."""
+        """Measured force the robot exerts along ``direction`` [N], once per tick; switches the row.
+
+        The force row takes over as soon as the force exceeds ``contact_threshold`` and hands back
+        to the motion row after ``release_ticks`` consecutive updates below it.
+        """
         self.force.set_measured_force(force)
-        self.in_contact = self.force.measured_force > self.contact_threshold
+        if self.force.measured_force > self.contact_threshold:
+            self.in_contact = True
+            self._below = 0
+        elif self.in_contact:
+            self._below += 1
+            if self._below >= self.release_ticks:
+                self.in_contact = False
+                self._below = 0
 
     def reset(self) -> None:
         """Clear the force integrator and the contact state."""
         self.force.reset()
         self.in_contact = False
+        self._below = 0
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`; rows ``[tangent 1, tangent 2, direction]``."""
@@ -92,7 +111,7 @@ class HybridForcePositionTask(Task):
             force_terms = self.force.terms(state, dt)
             acc[2] = force_terms.desired_acceleration[0]
             err[2] = force_terms.error[0]
-        else:
+        elif dt > 0.0:
             self.force.reset()  # no integral wind-up while flying
         return TaskTerms(jac, drift, acc, err)
 

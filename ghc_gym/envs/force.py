@@ -21,8 +21,9 @@ TABLE_HALF_SIZE = np.array([0.25, 0.3])
 START_POSTURE = np.array([0.0, 0.3, 0.0, -1.5, 0.0, -0.9, 0.0])
 #: Posture target: the tool pointing down onto the table.
 DOWN_POSTURE = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 0.8, 0.0])
-#: Desired force per preset [N]: within what 1.5 N m (paper) or the datasheet torques allow.
-DESIRED_FORCE = {"paper": 2.0, "real": 10.0}
+#: Desired force per preset [N]. Under the paper's 1.5 N m bound, 2 N already saturates joint 2
+#: (the contact point is ~0.6 m from its axis and the other tasks need torque too).
+DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
 
 
 class KukaForceEnv(GHCEnv):
@@ -43,7 +44,13 @@ class KukaForceEnv(GHCEnv):
     controller's equation of motion as ``J_c^T w`` (``w`` the force of the table on the robot,
     world axes, ``J_c`` the tool tip's translational Jacobian), and to the force task as the force
     the robot exerts downwards (positive = pushing). Desired force: ``desired_force`` [N], by
-    default 2 N under ``preset="paper"`` (1.5 N m torques) and 10 N under ``"real"``.
+    default 1 N under ``preset="paper"`` (1.5 N m torques: 2 N saturates joint 2) and 10 N under
+    ``"real"``. The force row stays active until the force has been below the threshold for
+    50 ticks (hysteresis).
+
+    **Preset.** Unlike the other envs the default is ``preset="real"`` (gravity, datasheet
+    limits): under ``"paper"`` (1.5 N m) joint 2 saturates once the tool presses on the table
+    while the elbow and posture tasks act, and the measured force then overshoots 1 N by ~70 %.
 
     **Reward.** ``-(w_xy |e_xy| / 0.01 m + w_f |f - f*| / f* + w_elbow |e_elbow| / 0.1 m)`` with
     ``reward_weights = (1, 1, 0.1)``; terms in ``info["reward_terms"]``; ``info["contact_force"]``
@@ -74,7 +81,10 @@ class KukaForceEnv(GHCEnv):
         initial_hierarchy: str = "2>1>3",
         **kwargs: Any,
     ) -> None:
-        preset = kwargs.get("preset", "paper")
+        # Default preset "real": under the paper's 1.5 N m bound joint 2 saturates while the
+        # elbow and posture tasks act, and the force cannot be regulated (see the class docstring).
+        kwargs.setdefault("preset", "real")
+        preset = kwargs["preset"]
         self.desired_force = float(DESIRED_FORCE.get(preset, 2.0) if desired_force is None else desired_force)
         if not self.desired_force > 0:
             raise ValueError(f"desired_force must be positive [N], got {desired_force!r}")
