@@ -16,8 +16,6 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ghc_gym.controller import FramePositionTask, PostureTask, make_controller, parse_hierarchy
 from ghc_gym.envs import Simulation
 from ghc_gym.robots import get_robot
