@@ -15,13 +15,15 @@ be expressed: they are rounded.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
 
+from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.base import Controller, _Tick
 from ghc_gym.controller.priorities import strict_levels
-from ghc_gym.controller.projector import orthonormal_basis
+from ghc_gym.controller.projector import _null_space
 
 __all__ = ["HQPController"]
 
@@ -32,12 +34,10 @@ __all__ = ["HQPController"]
 _CASCADE_MARGIN = 5e-5
 
 
-def _null_space(B: np.ndarray, n: int) -> np.ndarray:
-    """Orthonormal basis ``(n, n - r)`` of the null space of the orthonormal rows ``B``."""
-    if B.shape[0] == 0:
-        return np.eye(n)
-    _, _, vt = np.linalg.svd(B, full_matrices=True)
-    return vt[B.shape[0] :].T
+@functools.lru_cache(maxsize=256)
+def _strict_levels(alpha_bytes: bytes, nt: int) -> list[list[int]]:
+    """:func:`strict_levels` of a priority matrix given as bytes (cached: alpha rarely changes)."""
+    return strict_levels(np.frombuffer(alpha_bytes).reshape(nt, nt))
 
 
 class HQPController(Controller):
@@ -45,10 +45,14 @@ class HQPController(Controller):
 
     name = "hqp"
 
+    @property
+    def _eye(self) -> np.ndarray:
+        return identity(self.model.nv)
+
     def _solve(self, tick: _Tick):
         n = self.model.nv
         nt = self.n_tasks
-        levels = strict_levels(tick.alpha)
+        levels = [list(level) for level in _strict_levels(tick.alpha.tobytes(), nt)]
         qdd_task = np.full((nt, n), np.nan)
         t0 = time.perf_counter()
         solve_time = assembly = 0.0
@@ -60,11 +64,9 @@ class HQPController(Controller):
         for index, level in enumerate(levels or [[]]):
             ta = time.perf_counter()
             first = index == 0
-            if first:
-                Z = np.eye(n)
-            else:
-                B, _ = orthonormal_basis(np.vstack(higher), self.eps)
-                Z = _null_space(B, n)
+            # An orthonormal basis of the null space of the higher levels' rows (Algorithm 1's
+            # dependence test decides their rank).
+            Z = self._eye if first else _null_space(np.concatenate(higher), self.eps)
             if Z.shape[1] == 0:  # the higher levels fix qdd completely
                 for i in level:
                     qdd_task[i] = qdd
@@ -72,7 +74,7 @@ class HQPController(Controller):
             blocks = []
             for i in level:
                 term = tick.terms[i]
-                target = self._task_target(term)
+                target = tick.targets[i]
                 if first:
                     blocks.append((term.jacobian, target, 1.0))
                 else:

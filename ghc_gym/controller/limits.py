@@ -14,6 +14,7 @@ are hard.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -74,6 +75,12 @@ class JointLimits:
         """Number of joints."""
         return self.q_min.size
 
+    @functools.cached_property
+    def _stacked(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(2 a, v_max)`` each repeated for the upper and the lower side (``(2n,)``)."""
+        two_a = 2.0 * self.braking_acceleration
+        return np.concatenate([two_a, two_a]), np.concatenate([self.v_max, self.v_max])
+
     def replace(self, **changes) -> JointLimits:
         """A copy with some fields changed (unknown names raise TypeError)."""
         values = {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -108,6 +115,23 @@ def next_velocity_bounds(limits: JointLimits, q: np.ndarray, v: np.ndarray) -> V
     the velocity towards it is zero.
     """
     n = limits.n
+    if limits.position and limits.velocity:
+        # Both sides at once, ``[upper; -lower]``: the same values as the general case below.
+        two_a, v_max = limits._stacked
+        room = np.empty(2 * n)
+        np.subtract(limits.q_max, q, out=room[:n])
+        np.subtract(q, limits.q_min, out=room[n:])
+        np.maximum(room, 0.0, out=room)
+        room *= two_a
+        np.sqrt(room, out=room)  # the braking-distance bounds
+        bound = np.minimum(v_max, room)
+        is_position = room < v_max
+        return VelocityBounds(
+            lower=-bound[n:],
+            upper=bound[:n],
+            upper_is_position=is_position[:n],
+            lower_is_position=is_position[n:],
+        )
     inf = np.full(n, np.inf)
     upper_v = limits.v_max if limits.velocity else inf
     lower_v = -limits.v_max if limits.velocity else -inf

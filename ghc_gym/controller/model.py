@@ -110,6 +110,33 @@ class RobotModel:
                 raise ValueError(f"unknown frame {name!r}; available frames: {available}")
             self._frame_ids[name] = model.getFrameId(name)
         self._zero = np.zeros(self.nv)
+        # M's entries in row-major order, each taken from the upper triangle (which crba fills)
+        # of the column-major (Fortran-order) flattening of ``data.M``.
+        rows, cols = np.indices((self.nv, self.nv)).reshape(2, -1)
+        self._symmetric = np.maximum(rows, cols) * self.nv + np.minimum(rows, cols)
+        self._fresh_results = self._bindings_return_fresh_results()
+
+    def _bindings_return_fresh_results(self) -> bool:
+        """Whether ``pin.crba`` returns a new, symmetric M and ``pin.nonLinearEffects`` a new h.
+
+        Then :meth:`compute` keeps those arrays as they are. Checked once on two configurations
+        (a binding that filled the upper triangle only would leave the lower one zero, then stale).
+        """
+        model, data = self.model, self.data
+        rng = np.random.default_rng(0)
+        for _ in range(2):
+            q = rng.uniform(-1.0, 1.0, self.nq)
+            mass = pin.crba(model, data, q)
+            bias = pin.nonLinearEffects(model, data, q, rng.normal(size=self.nv))
+            if not (isinstance(mass, np.ndarray) and isinstance(bias, np.ndarray)):
+                return False
+            if np.shares_memory(mass, data.M) or np.shares_memory(bias, data.nle):
+                return False
+            if not np.array_equal(mass, mass.T) or not np.array_equal(
+                mass, np.triu(data.M) + np.triu(data.M, 1).T
+            ):
+                return False
+        return True
 
     @classmethod
     def from_mjcf(
@@ -157,25 +184,30 @@ class RobotModel:
         if q.shape != (self.nq,) or v.shape != (self.nv,):
             raise ValueError(f"q and v must have shape ({self.nq},); got {q.shape} and {v.shape}")
         model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)
-        mass = np.triu(data.M)
-        mass = mass + np.triu(mass, 1).T
-        bias = np.array(data.nle)
-        # Kinematics with zero joint acceleration: the frame accelerations are then Jdot v.
+        # The minimal set of algorithms (computeAllTerms does more): M, h, then the kinematics
+        # with zero joint acceleration, so that the frame accelerations are Jdot v.
+        # forwardKinematics runs last so that the placements, velocities and accelerations that
+        # the frame queries read are its own.
+        mass = pin.crba(model, data, q)
+        bias = pin.nonLinearEffects(model, data, q, v)
+        if not self._fresh_results:
+            mass = data.M.reshape(-1, order="F").take(self._symmetric).reshape(self.nv, self.nv)
+            bias = data.nle.copy()
         pin.forwardKinematics(model, data, q, v, self._zero)
-        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data)
         frames: dict[str, FrameState] = {}
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for name, fid in self._frame_ids.items():
-            placement = data.oMf[fid]
-            jac = pin.getFrameJacobian(model, data, fid, lwa)
+            # The tracked frames' placements only (the frame queries below read them).
+            pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a new (4, 4) array
+            jacobian = pin.getFrameJacobian(model, data, fid, lwa)  # a new array
+            # The motion is kept in a variable: ``.vector`` is a view into it, copied here.
             acc = pin.getFrameClassicalAcceleration(model, data, fid, lwa)
-            vel = pin.getFrameVelocity(model, data, fid, lwa)
             frames[name] = FrameState(
-                position=np.array(placement.translation),
-                rotation=np.array(placement.rotation),
-                jacobian=np.array(jac),
-                jdot_v=np.concatenate([acc.linear, acc.angular]),
-                velocity=np.concatenate([vel.linear, vel.angular]),
+                position=pose[:3, 3],
+                rotation=pose[:3, :3],
+                jacobian=jacobian,
+                jdot_v=acc.vector.copy(),  # [linear; angular]
+                velocity=jacobian.dot(v),  # the frame's velocity, as getFrameVelocity
             )
         return RobotState(q=q.copy(), v=v.copy(), mass_matrix=mass, bias=bias, frames=frames)

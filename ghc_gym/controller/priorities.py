@@ -50,6 +50,8 @@ def validate_alpha(alpha: np.ndarray, n_tasks: int | None = None, name: str = "a
         raise ValueError(f"{name} must be a square (n_tasks, n_tasks) matrix, got shape {a.shape}")
     if n_tasks is not None and a.shape != (n_tasks, n_tasks):
         raise ValueError(f"{name} must have shape ({n_tasks}, {n_tasks}), got {a.shape}")
+    if a.size and 0.0 <= a.min() and a.max() <= 1.0:  # False with NaN: checked below
+        return a
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or infinite entries")
     if np.any(a < 0.0) or np.any(a > 1.0):

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.model import RobotState
 
 __all__ = [
@@ -128,6 +129,11 @@ class FramePositionTask(Task):
         super().__init__(name, len(axes_t))
         self.frame = frame
         self.axes = axes_t
+        # Consecutive axes select a slice (a view, no copy), others a list of indices.
+        consecutive = list(axes_t) == list(range(axes_t[0], axes_t[0] + len(axes_t)))
+        self._rows: slice | list[int] = (
+            slice(axes_t[0], axes_t[0] + len(axes_t)) if consecutive else list(axes_t)
+        )
         self.kp = _gain(kp, "kp")
         self.kd = _gain(kd, "kd")
         self.set_target(target)
@@ -154,7 +160,7 @@ class FramePositionTask(Task):
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
-        ax = list(self.axes)
+        ax = self._rows
         jac = f.jacobian[ax]
         xd = f.velocity[ax]
         err = (self.target - f.position)[ax]
@@ -239,6 +245,8 @@ class PostureTask(Task):
         self.kp = _gain(kp, "kp")
         self.kd = _gain(kd, "kd")
         self.set_target(tgt)
+        # Zero drift (and J = I), the same read-only arrays every tick.
+        self._no_drift = np.zeros(0)
 
     def set_target(self, position: Sequence[float] | np.ndarray) -> None:
         """Set the target posture ``(n,)`` [rad]."""
@@ -251,7 +259,10 @@ class PostureTask(Task):
             raise ValueError(f"posture task {self.name!r} has {self.dim} joints, robot has {n}")
         err = self.target - state.q
         acc = self.kp * err - self.kd * state.v
-        return TaskTerms(np.eye(n), np.zeros(n), acc, err)
+        if self._no_drift.shape[0] != n:
+            self._no_drift = np.zeros(n)
+            self._no_drift.flags.writeable = False
+        return TaskTerms(identity(n), self._no_drift, acc, err)
 
 
 class ForceTask(Task):

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.base import Controller, _Tick
 from ghc_gym.controller.priorities import validate_alpha
 
@@ -61,11 +62,11 @@ class WeightedQPController(Controller):
         t0 = time.perf_counter()
         weights = task_weights(tick.alpha, self.weight_ratio)
         blocks = [
-            (term.jacobian, self._task_target(term), float(w))
-            for term, w in zip(tick.terms, weights, strict=True)
+            (term.jacobian, target, float(w))
+            for term, target, w in zip(tick.terms, tick.targets, weights, strict=True)
             if w > 0.0
         ]
-        problem = self._qp(tick, np.eye(n), blocks, with_slack=self.limits is not None)
+        problem = self._qp(tick, identity(n), blocks, with_slack=self.limits is not None)
         t1 = time.perf_counter()
         result = self._run(problem)
         qdd = result.x[:n]
