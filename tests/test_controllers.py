@@ -337,3 +337,16 @@ def test_solvers_agree(rng):
         for s, ctrl in others.items():
             tau = ctrl.compute(q, v, alpha).tau
             np.testing.assert_allclose(tau, ref.tau, atol=2e-4, err_msg=s)
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_repeated_solves_without_limits_agree_across_solvers(name, rng):
+    """Consecutive ticks with no inequality rows (only the equation of motion)."""
+    names = [s for s in ("daqp", "quadprog", "proxqp") if s in available_solvers()]
+    base = controller(name, limits=False)
+    others = [controller(name, limits=False, solver=s, tasks=base.tasks) for s in names]
+    for k, (q, v) in enumerate(states(base, rng, 6)):
+        alpha = alpha_of(ORDERS[k % 6])
+        ref = base.compute(q, v, alpha).tau
+        for ctrl in others:
+            np.testing.assert_allclose(ctrl.compute(q, v, alpha).tau, ref, atol=1e-5, err_msg=ctrl.solver)

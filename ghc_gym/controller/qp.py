@@ -325,7 +325,9 @@ class _Daqp(_Direct):
         dims = _dims(problem)
         model = self._workspace
         try:
-            if model is None or dims != self._dims:
+            # daqp's update() fails (IndexError) on problems without constraint rows, every
+            # second call: those get a fresh setup each time.
+            if model is None or dims != self._dims or m == 0:
                 self._workspace = self._dims = None
                 model = daqp.Model()
                 if self.options:
