@@ -349,4 +349,5 @@ def test_repeated_solves_without_limits_agree_across_solvers(name, rng):
         alpha = alpha_of(ORDERS[k % 6])
         ref = base.compute(q, v, alpha).tau
         for ctrl in others:
-            np.testing.assert_allclose(ctrl.compute(q, v, alpha).tau, ref, atol=1e-5, err_msg=ctrl.solver)
+            tol = 1e-5 * (1 + np.abs(ref).max())  # proxqp stops at ~1e-6 relative accuracy
+            np.testing.assert_allclose(ctrl.compute(q, v, alpha).tau, ref, atol=tol, err_msg=ctrl.solver)
