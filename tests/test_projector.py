@@ -5,6 +5,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
+import ghc_gym.controller.projector as projector
 from ghc_gym.controller import generalized_projector, generalized_projectors, orthonormal_basis
 from ghc_gym.controller.projector import DEFAULT_EPS
 
@@ -168,10 +169,17 @@ def test_fast_path_equals_algorithms_1_and_2(seed, dims, n, dep, mode):
     row_task = np.repeat(np.arange(nt), dims)
     for i in range(nt):
         assume(well_separated(J[np.argsort(-alpha[i, row_task], kind="stable")]))
-    fast = generalized_projectors(J, alpha, dims)
-    for i in range(nt):
-        ref = generalized_projector(J, alpha[i, row_task])
-        np.testing.assert_allclose(fast[i], ref, atol=1e-10)
+    # Both fast paths: Householder QR through LAPACK, and Gram-Schmidt without it.
+    saved = projector._dgeqrf
+    try:
+        for lapack in (saved, None):
+            projector._dgeqrf = lapack
+            fast = generalized_projectors(J, alpha, dims)
+            for i in range(nt):
+                ref = generalized_projector(J, alpha[i, row_task])
+                np.testing.assert_allclose(fast[i], ref, atol=1e-10)
+    finally:
+        projector._dgeqrf = saved
 
 
 def test_invalid_inputs():

@@ -55,7 +55,9 @@ class ControlDiagnostics:
     Attributes:
         controller: controller name (``"ghc"``, ``"hqp"``, ``"weighted"``).
         solver: qpsolvers backend.
-        status: ``"optimal"`` (failures raise :class:`~ghc_gym.controller.errors.QPSolveError`).
+        status: ``"optimal"``, or ``"optimal (k QP retried)"`` when k QPs needed the backend's
+            second settings (:data:`~ghc_gym.controller.qp.SOLVER_RETRY`); failures raise
+            :class:`~ghc_gym.controller.errors.QPSolveError`.
         n_qp: number of QPs solved (HQP: one per priority level).
         solve_time: time spent in the solver [s].
         compute_time: time of the whole tick [s].
@@ -340,6 +342,7 @@ class Controller(ABC):
         tick = _Tick(state, terms, alpha, contact_torque, bounds)
         tick.times["dynamics"] = t_dyn - start
         tick.times["tasks"] = time.perf_counter() - t_dyn
+        self._retried = 0
         qdd, qdd_task, slack, n_qp, solve_time, extra = self._solve(tick)
         M = state.mass_matrix
         tau = M.dot(qdd)
@@ -379,7 +382,7 @@ class Controller(ABC):
         diag = ControlDiagnostics(
             controller=self.name,
             solver=self.solver,
-            status="optimal",
+            status="optimal" if not self._retried else f"optimal ({self._retried} QP retried)",
             n_qp=n_qp,
             solve_time=solve_time,
             compute_time=0.0,
@@ -624,7 +627,10 @@ class Controller(ABC):
         solver = self._solvers.get((level, slot))
         if solver is None:
             solver = self._solvers[level, slot] = QPSolver(self.solver, **self.solver_options)
-        return solver.solve(problem, level)
+        result = solver.solve(problem, level)
+        if result.status != "optimal":
+            self._retried += 1
+        return result
 
     def _task_target(self, term: TaskTerms) -> np.ndarray:
         """Right-hand side ``xdd^d - Jdot v`` of a task's least-squares term."""

@@ -52,6 +52,12 @@ DEFAULT_SOLVER = "piqp"
 #: failures), and a tighter infeasibility tolerance guards the slack-heavy cases.
 SOLVER_DEFAULTS: dict[str, dict] = {"piqp": {"preconditioner_iter": 0, "eps_primal_inf": 1e-8}}
 
+#: Settings of a second attempt when a backend fails with its defaults. piqp: a few problems that
+#: its preconditioner-free run cannot solve (small HQP levels with a vanishing regularization)
+#: are solved with its default preconditioner. A retry is reported: the result's status says so
+#: and the controllers' diagnostics carry it. Not used when the user sets any of these keys.
+SOLVER_RETRY: dict[str, dict] = {"piqp": {"preconditioner_iter": 10, "eps_primal_inf": 1e-8}}
+
 
 @functools.cache
 def _version(package: str) -> tuple[int, ...]:
@@ -131,7 +137,7 @@ class QPResult:
     Attributes:
         x: ``(k,)`` primal solution.
         solve_time: wall time of the solver call [s].
-        status: ``"optimal"``.
+        status: ``"optimal"``, or ``"optimal (retried)"`` when :data:`SOLVER_RETRY` was needed.
     """
 
     x: np.ndarray
@@ -438,6 +444,8 @@ class QPSolver:
         settings = {**SOLVER_DEFAULTS.get(solver, {}), **options}
         direct = _DIRECT.get(solver)
         self._direct = direct(settings) if direct is not None and direct.accepts(settings) else None
+        #: Number of problems solved only by a second attempt (:data:`SOLVER_RETRY`).
+        self.retries = 0
 
     @property
     def direct(self) -> bool:
@@ -448,5 +456,16 @@ class QPSolver:
         """Solve ``problem``; see :func:`solve`."""
         if self._direct is None:
             return solve_generic(problem, self.solver, level, **self.options)
-        x, elapsed = self._direct.run(problem, level)
+        try:
+            x, elapsed = self._direct.run(problem, level)
+        except QPSolveError as first:
+            retry = SOLVER_RETRY.get(self.solver)
+            if retry is None or any(key in self.options for key in retry):
+                raise
+            self.retries += 1
+            try:
+                again = solve_generic(problem, self.solver, level, **{**self.options, **retry})
+            except QPSolveError:
+                raise first from None
+            return QPResult(x=again.x, solve_time=again.solve_time, status="optimal (retried)")
         return _result(x, elapsed, problem, None, self.solver, level)

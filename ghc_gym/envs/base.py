@@ -295,6 +295,8 @@ class GHCEnv(gym.Env, EzPickle):
                 tau = out.tau
                 d = out.diagnostics
                 self._last_diag = d
+                if d.status != "optimal" and not status.startswith("failed"):
+                    status = d.status
                 solve_time += d.solve_time
                 controller_time += d.compute_time
                 active.update(d.active_limits)
