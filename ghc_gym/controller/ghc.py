@@ -154,7 +154,12 @@ class _Reduced:
         rhs = np.empty((k, n + 1), order="F")  # [S^T, b], in LAPACK's order
         rhs[:, :n] = projectors.reshape(k, n)
         np.dot(J.T, y, out=rhs[:, n])
-        X = solve_spd(D.T, rhs, overwrite=True)  # [D^-1 S^T, D^-1 b]; D.T: D in Fortran order
+        # [D^-1 S^T, D^-1 b], block by block: D is block-diagonal (one n x n block per task), and
+        # one dense solve of size nt n costs ~nt^2 times more (milliseconds on the 32-DoF iCub).
+        X = np.empty_like(rhs)
+        for i in range(k // n):
+            block = slice(i * n, (i + 1) * n)
+            X[block] = solve_spd(D[block, block], rhs[block])
         W_x0 = S.dot(X)  # [W, qdd_0]
         L = cholesky(W_x0[:, :n])
         x0 = W_x0[:, n]
