@@ -30,6 +30,14 @@ section 7 numbers (C++, mean per iteration) are printed beside GHC with 5 tasks 
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread unless the caller says otherwise: the controller's matrices are a few dozen rows,
+# where OpenBLAS's threads only add synchronisation (on the 32-DoF iCub, two threads made a GHC
+# tick ~4x slower on a 2-core machine). Set before numpy is imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import importlib.metadata
 import json

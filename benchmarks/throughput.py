@@ -21,6 +21,11 @@ largest child, not the sum), and their total as ``main + n_envs * largest worker
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: BLAS threads only cost
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import importlib.metadata
 import json
