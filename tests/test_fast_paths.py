@@ -651,6 +651,7 @@ def test_ghc_reduced_failure_falls_back_to_eq_13(monkeypatch):
     assert seen == ["reduced", ""]
     qdd, _, _, _ = reference_ghc(ctrl, make_tick(ctrl, spec.home, np.zeros(7), alpha))
     np.testing.assert_allclose(out.diagnostics.qdd, qdd, atol=2e-4 * (1 + np.abs(qdd).max()))
+    assert out.diagnostics.status == "optimal (1 QP retried)"  # the second attempt is reported
 
 
 # ---------------------------------------------------------------------- controllers

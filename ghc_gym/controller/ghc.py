@@ -59,7 +59,9 @@ class GHCController(Controller):
                 result = self._run(reduced.problem, slot="reduced")
                 solution = reduced.recover(result.x)
             except (QPSolveError, np.linalg.LinAlgError):
-                pass  # solve eq. 13 as it stands: it reports the failure, if it fails too
+                # Solve eq. 13 as it stands (same optimum); it reports the failure if it fails too,
+                # and the tick's status says a QP was retried.
+                self._retried += 1
             assembly += built - start
             solve += pc() - built
         if solution is None:
