@@ -546,7 +546,7 @@ def main() -> None:
                     "cartesian_counts": {k: cart_counts[k] for k in args.robots},
                     "frames": {"kuka": list(KUKA_FRAMES), "icub": list(ICUB_FRAMES)},
                     "kuka_preset": "real",
-                    "icub_urdf": str(icub_urdf()) if "icub" in args.robots else None,
+                    "icub_urdf": "/".join(icub_urdf().parts[-5:]) if "icub" in args.robots else None,
                 },
                 "rows": rows,
                 "paper_reference": PAPER,
