@@ -39,10 +39,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import importlib.metadata
 import json
-import os
-import platform
 import sysconfig
 import time
 from dataclasses import dataclass
@@ -50,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from bench_common import machine_info
 
 from ghc_gym.controller import (
     CONTROLLERS,
@@ -319,31 +317,6 @@ def run_config(
 
 
 # ---------------------------------------------------------------------------------------- reporting
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    versions = {}
-    for package in PACKAGES:
-        try:
-            versions[package] = importlib.metadata.version(package)
-        except importlib.metadata.PackageNotFoundError:
-            versions[package] = None
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "packages": versions,
-        "thread_env": {k: v for k, v in os.environ.items() if k.endswith("_NUM_THREADS")},
-        "load_average_1_5_15_min": list(os.getloadavg()),  # at the end of the run: other load skews timings
-    }
 
 
 HEADER = (
@@ -552,7 +525,7 @@ def main() -> None:
                 "paper_reference": PAPER,
                 "paper_comparison": paper,
                 "ghc_over_hqp_kuka_3_tasks_all_limits": ratios,
-                "machine": machine_info(),
+                "machine": machine_info(PACKAGES),
                 "wall_time_s": wall,
             },
             indent=2,

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 from pathlib import Path
+
+from bench_common import machine_info
 
 from ghc_gym.controller import FramePositionTask, PostureTask, make_controller, parse_hierarchy
 from ghc_gym.envs import Simulation
@@ -79,11 +80,7 @@ def main() -> None:
                 "seconds": args.seconds,
                 "tasks": ["ee", "elbow", "posture"],
                 "rows": rows,
-                "machine": {
-                    "python": platform.python_version(),
-                    "processor": platform.processor(),
-                    "cpus": __import__("os").cpu_count(),
-                },
+                "machine": machine_info(("numpy", "pin", "mujoco", "qpsolvers", "piqp")),
                 "wall_time_s": time.perf_counter() - start,
             },
             indent=2,

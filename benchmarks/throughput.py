@@ -27,17 +27,15 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: BLAS threa
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import importlib.metadata
 import json
 import multiprocessing as mp
-import os
-import platform
 import resource
 import time
 import traceback
 from pathlib import Path
 
 import numpy as np
+from bench_common import machine_info
 
 N_ENVS = 2
 PACKAGES = (
@@ -177,33 +175,6 @@ def run_config(mode: str, env_id: str, solver: str, steps: int, warmup: int, see
     return row
 
 
-def machine_info() -> dict:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    versions = {}
-    for package in PACKAGES:
-        try:
-            versions[package] = importlib.metadata.version(package)
-        except importlib.metadata.PackageNotFoundError:
-            versions[package] = None
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "packages": versions,
-        "thread_env": {k: v for k, v in os.environ.items() if k.endswith("_NUM_THREADS")},
-        "load_average_1_5_15_min": list(os.getloadavg()),  # at the end of the run: other load skews timings
-    }
-
-
 HEADER = (
     f"{'env id':30} {'mode':10} {'solver':6} | {'steps/s':>8} {'ticks/s':>8} {'ms/step':>8} {'ctrl':>5} | "
     f"{'ended':>5} {'fallbk':>6} | {'RSS main':>8} {'worker':>7} {'total':>7} [MB]"
@@ -281,7 +252,7 @@ def main() -> None:
                     ),
                 },
                 "rows": rows,
-                "machine": machine_info(),
+                "machine": machine_info(PACKAGES),
                 "wall_time_s": wall,
             },
             indent=2,
