@@ -274,3 +274,12 @@ def test_iiwa14_robot(env_id):
     for _ in range(3):
         obs, _, terminated, _, info = env.step(env.unwrapped.encode_action("1>2>3"))
     assert np.all(np.isfinite(obs)) and not terminated and not info["fallback"]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_unknown_reset_options_are_errors(env_id):
+    env = make(env_id)
+    with pytest.raises(ValueError, match="bogus"):
+        env.reset(seed=0, options={"bogus": 1})
+    _, info = env.reset(seed=0, options={"hierarchy": "2>1>3"})
+    np.testing.assert_array_equal(info["alpha"], parse_hierarchy("2>1>3", 3))

@@ -16,7 +16,14 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from ghc_gym.controller import Controller, QPSolveError, Task, make_controller, validate_alpha
+from ghc_gym.controller import (
+    Controller,
+    QPSolveError,
+    Task,
+    make_controller,
+    parse_hierarchy,
+    validate_alpha,
+)
 from ghc_gym.controller.priorities import transition_alpha
 from ghc_gym.envs.actions import PriorityParametrization
 from ghc_gym.envs.simulation import SceneBuilder, Simulation
@@ -133,6 +140,9 @@ class GHCEnv(gym.Env, EzPickle):
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.parametrization.size,), dtype=np.float32)
+        self._episode = 0
+        self._errors_key: tuple[int, float] | None = None
+        self._errors: list[np.ndarray] = []
         low, high = self._observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._alpha = np.zeros((len(self.tasks),) * 2)
@@ -186,6 +196,24 @@ class GHCEnv(gym.Env, EzPickle):
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw targets and return the initial ``(q, alpha)``."""
 
+    def _reset_hierarchy(
+        self, options: dict[str, Any], default: str, known: tuple[str, ...] = ()
+    ) -> np.ndarray:
+        """The priorities at reset: ``options["hierarchy"]`` or ``default``.
+
+        Every other key of ``options`` must have been consumed (popped) by the caller already;
+        ``known`` names them for the error message.
+
+        Raises:
+            ValueError: unknown reset options remain, or the hierarchy is invalid.
+        """
+        hierarchy = options.pop("hierarchy", default)
+        if options:
+            raise ValueError(
+                f"unknown reset options {sorted(options)}; known: {', '.join((*known, 'hierarchy'))}"
+            )
+        return parse_hierarchy(hierarchy, len(self.tasks))
+
     def _before_tick(self) -> None:
         """Update time-varying targets and measurements before a control tick."""
 
@@ -234,8 +262,6 @@ class GHCEnv(gym.Env, EzPickle):
             alpha: ``(nt, nt)`` matrix, or a hierarchy string such as ``"1>2>3"``.
         """
         if isinstance(alpha, str):
-            from ghc_gym.controller import parse_hierarchy
-
             alpha = parse_hierarchy(alpha, len(self.tasks))
         params = self.parametrization.encode(alpha)
         return (2.0 * params - 1.0).astype(np.float32)
@@ -253,6 +279,7 @@ class GHCEnv(gym.Env, EzPickle):
         self._transition_start = 0.0
         self._params = self._params_of(self._alpha)
         self._fallbacks = 0
+        self._episode += 1  # the task targets changed: cached task errors are stale
         self._before_tick()
         self._last_diag = None
         obs = self._observation()
@@ -401,10 +428,18 @@ class GHCEnv(gym.Env, EzPickle):
         return False, ""
 
     def _task_errors(self) -> list[np.ndarray]:
-        """Error vector of each task at the current state."""
-        state = self.controller.model.compute(self.sim.q, self.sim.v)
-        # dt = 0: integrating tasks (force) do not advance their integrators here.
-        return [t.terms(state, 0.0).error for t in self.tasks]
+        """Error vector of each task at the current state (computed once per state).
+
+        The observation, the reward and ``info`` all need them after a step: the dynamics are
+        evaluated once, and again only after the simulation has moved (or been reset).
+        """
+        key = (self._episode, self.sim.data.time)
+        if self._errors_key != key:
+            state = self.controller.model.compute(self.sim.q, self.sim.v)
+            # dt = 0: integrating tasks (force) do not advance their integrators here.
+            self._errors = [t.terms(state, 0.0).error for t in self.tasks]
+            self._errors_key = key
+        return self._errors
 
     def _named_errors(self) -> dict[str, float]:
         return {

@@ -136,15 +136,13 @@ class KukaForceEnv(GHCEnv):
         return [self._ee_task, self._elbow_task, self._posture_task]
 
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
-        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: hierarchy")
+        alpha0 = self._reset_hierarchy(options, self.initial_hierarchy)
         q0 = START_POSTURE[: self.robot.n_joints] + rng.uniform(-0.02, 0.02, self.robot.n_joints)
         self.sim.reset(q0)
         self._elbow_task.set_target(self.sim.site_position(self.robot.elbow_site))
         self._ee_task.reset()
         self.measured_force = 0.0
-        return q0, parse_hierarchy(hierarchy, 3)
+        return q0, alpha0
 
     def _before_tick(self) -> None:
         self._wrench = self.sim.contact_force("tool_tip")  # force of the table on the robot
@@ -154,8 +152,9 @@ class KukaForceEnv(GHCEnv):
     def _contact(self):
         if not np.any(self._wrench):
             return None
-        state = self.controller.model.compute(self.sim.q, self.sim.v)
-        return state.frame(self.robot.ee_site).jacobian[:3], self._wrench
+        # MuJoCo's Jacobian of the state just simulated (the controller's model would evaluate
+        # the whole dynamics a second time this tick for it).
+        return self.sim.site_jacobian(self.robot.ee_site), self._wrench
 
     def _extra_info(self) -> dict[str, Any]:
         return {"contact_force": self.measured_force, "in_contact": bool(self._ee_task.in_contact)}

@@ -133,9 +133,7 @@ class KukaObstacleEnv(GHCEnv):
         return "1>2>3" if d < near else "2>3"
 
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
-        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: hierarchy")
+        alpha0 = self._reset_hierarchy(options, self.initial_hierarchy)
         if self.obstacle_mode == "random":
             self._center = rng.uniform([0.35, -0.2, 0.45], [0.55, 0.2, 0.65])
             angle = rng.uniform(0, np.pi)
@@ -148,7 +146,7 @@ class KukaObstacleEnv(GHCEnv):
         self._ee_task.set_target(self._center)
         self._collisions = 0
         q0 = self.robot.home + rng.uniform(-0.05, 0.05, self.robot.n_joints)
-        return q0, parse_hierarchy(hierarchy, 3)
+        return q0, alpha0
 
     def _before_tick(self) -> None:
         p, v = self.obstacle_state()

@@ -162,11 +162,9 @@ class KukaPrioritySwitchEnv(GHCEnv):
         self._elbow_task.set_target(targets["elbow"])
         self._posture_task.set_target(targets["posture"])
         self._weights = self._draw_weights(rng)
-        hierarchy = options.pop("hierarchy", self.initial_hierarchy)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: targets, hierarchy")
+        alpha0 = self._reset_hierarchy(options, self.initial_hierarchy, known=("targets",))
         q0 = self.robot.home + rng.uniform(-0.05, 0.05, self.robot.n_joints)
-        return q0, parse_hierarchy(hierarchy, 3)
+        return q0, alpha0
 
     @property
     def phase(self) -> int:

@@ -126,6 +126,12 @@ class Simulation:
         """World position of a site [m] (a copy)."""
         return self.data.site(name).xpos.copy()
 
+    def site_jacobian(self, name: str) -> np.ndarray:
+        """``(3, n)`` translational Jacobian of a site in world axes, for the robot's joints."""
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.model.site(name).id)
+        return jacp[:, self._qvel]
+
     def contact_force(self, geom: str) -> np.ndarray:
         """Total force that contacts apply *on* ``geom``, in world axes [N]."""
         gid = self.model.geom(geom).id
