@@ -208,6 +208,11 @@ def test_hierarchy_actions_trains_with_dqn(tmp_path):
     env = HierarchyActions(make("ghc_gym/KukaPrioritySwitch-v0", max_episode_steps=50), ["1>2>3", "2>1>3"])
     model = DQN("MlpPolicy", env, learning_starts=20, buffer_size=200, train_freq=4, seed=0, verbose=0)
     model.learn(total_timesteps=60)
+    buffer = model.replay_buffer
+    assert buffer.size() == 60
+    stored = buffer.actions[:60].ravel()
+    assert set(np.unique(stored)) <= {0, 1} and len(np.unique(stored)) == 2  # both hierarchies tried
+    assert np.all(buffer.rewards[:60] <= 0.0)  # the env's rewards (negative weighted errors) were stored
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
     assert int(action) in (0, 1)
 
@@ -283,3 +288,22 @@ def test_unknown_reset_options_are_errors(env_id):
         env.reset(seed=0, options={"bogus": 1})
     _, info = env.reset(seed=0, options={"hierarchy": "2>1>3"})
     np.testing.assert_array_equal(info["alpha"], parse_hierarchy("2>1>3", 3))
+
+
+def test_readme_common_arguments_table_matches_signature():
+    import inspect
+
+    from ghc_gym.envs.base import GHCEnv
+
+    params = inspect.signature(GHCEnv.__init__).parameters
+    seen = 0
+    for line in README.read_text().splitlines():
+        m = re.match(r"\|\s*`(\w+)`\s*\|\s*([^|]+?)\s*\|", line)
+        if not m or m.group(1) not in params:
+            continue
+        default = params[m.group(1)].default
+        assert m.group(2).strip("`") == (
+            repr(default).replace("'", '"') if isinstance(default, str) else str(default)
+        )
+        seen += 1
+    assert seen >= 12
