@@ -249,7 +249,7 @@ def _feasible_without_slack(ctrl, q, v, contact_torque=None):
 @pytest.mark.parametrize("preset", ["paper", "real"])
 def test_hard_constraints_and_exact_slacks(name, preset, rng):
     ctrl = controller(name, preset=preset)
-    n_active = n_slack = 0
+    n_active = 0
     for k, (q, _) in enumerate(states(ctrl, rng, 25, q_scale=0.97)):
         v = rng.uniform(-0.99, 0.99, 7) * ctrl.limits.v_max
         Jc = rng.normal(size=(3, 7)) if k % 3 == 0 else None
@@ -264,8 +264,6 @@ def test_hard_constraints_and_exact_slacks(name, preset, rng):
         assert np.all(np.abs(out.tau) <= ctrl.limits.tau_max)
         if _feasible_without_slack(ctrl, q, v, contact):
             assert d.slack.max() < 1e-8, (d.slack, d.active_limits)
-        else:
-            n_slack += 1
         n_active += bool(d.active_limits)
     assert n_active >= 3  # the check exercised active limits
 

@@ -151,7 +151,6 @@ class GHCEnv(gym.Env, EzPickle):
         self._params = np.zeros(self.parametrization.size)
         self._transition_start = 0.0
         self._viewer = None
-        self._last_diag = None
         EzPickle.__init__(
             self,
             robot=robot,
@@ -278,10 +277,8 @@ class GHCEnv(gym.Env, EzPickle):
         self._alpha_to = self._alpha.copy()
         self._transition_start = 0.0
         self._params = self._params_of(self._alpha)
-        self._fallbacks = 0
         self._episode += 1  # the task targets changed: cached task errors are stale
         self._before_tick()
-        self._last_diag = None
         obs = self._observation()
         info = {"task_errors": self._named_errors(), "alpha": self.alpha, "time": self.time}
         if self.render_mode == "human":
@@ -321,7 +318,6 @@ class GHCEnv(gym.Env, EzPickle):
                 )
                 tau = out.tau
                 d = out.diagnostics
-                self._last_diag = d
                 if d.status != "optimal" and not status.startswith("failed"):
                     status = d.status
                 solve_time += d.solve_time
@@ -335,7 +331,6 @@ class GHCEnv(gym.Env, EzPickle):
             tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / self.sim.limits.tau_max)))
             self.sim.step(tau)
             self._after_tick()
-        self._fallbacks += fallback_ticks
         obs = self._observation()
         reward, terms = self._reward()
         terminated, reason = self._unsafe()
