@@ -40,280 +40,28 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import json
-import sysconfig
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
-from bench_common import machine_info
-
-from ghc_gym.controller import (
-    CONTROLLERS,
-    FramePositionTask,
-    JointLimits,
-    PostureTask,
-    QPSolveError,
-    RobotModel,
-    available_solvers,
-    make_controller,
-    parse_hierarchy,
+from ghc_gym.controller import CONTROLLERS, available_solvers
+from ghc_gym.experiments.machine import machine_info
+from ghc_gym.experiments.random_problems import (
+    DT,
+    ICUB_FRAMES,
+    KUKA_FRAMES,
+    LIMIT_CASES,
+    PAPER,
+    icub,
+    icub_urdf,
+    kuka,
+    run_config,
 )
-from ghc_gym.robots import get_robot
 
-DT = 0.001
 SOLVERS = ("piqp", "daqp", "quadprog", "proxqp")
-LIMIT_CASES = ("all", "eom")
-FALLBACK_DAMPING = 10.0  # [1/s] joint-space damping applied on a failed tick
-MAX_SPEED = 50.0  # [rad/s] a joint faster than this means the loop diverged
-PHASES = ("dynamics", "tasks", "projectors", "assembly", "solve")
-#: Cartesian frames, in task (priority) order.
-KUKA_FRAMES = ("ee", "elbow", "link6", "link3")
-ICUB_FRAMES = ("r_hand", "l_hand", "head", "r_foot", "l_foot", "chest")
-#: Section 7 / Fig. 12 of the paper: GHC, constraint (13b) only, a posture task plus 3-D Cartesian
-#: tasks with random goals, mean time per iteration, C++ on a standard Linux PC.
-PAPER = {
-    "source": "Liu, Tan, Padois, Generalized hierarchical control, section 7 and Fig. 12",
-    "implementation": "C++ on a standard Linux PC",
-    "statistic": "mean per iteration",
-    "kuka": {"n_tasks": 5, "mean_ms": 2.7},
-    "icub": {"n_tasks": 5, "mean_ms": 88.0},
-}
 PACKAGES = ("numpy", "pin", "qpsolvers", "piqp", "daqp", "quadprog", "proxsuite", "scipy")
-
-
-@dataclass
-class Robot:
-    """A robot of the benchmark: its Pinocchio model, limits, start posture and task frames."""
-
-    name: str
-    label: str
-    pin_model: pin.Model
-    limits: JointLimits
-    q0: np.ndarray
-    frames: tuple[str, ...]
-    cartesian_range: float  # [rad] per joint, around q0, of the postures defining the Cartesian targets
-
-    def robot_model(self, n_cart: int) -> RobotModel:
-        """A RobotModel tracking only the frames of the first ``n_cart`` Cartesian tasks."""
-        return RobotModel(self.pin_model, frames=self.frames[:n_cart])
-
-
-def kuka() -> Robot:
-    spec = get_robot("kuka_lwr4")
-    model = spec.robot_model("real", frames=KUKA_FRAMES)
-    return Robot(
-        name="kuka",
-        label="KUKA LWR 4+ (7 DoF)",
-        pin_model=model.model,
-        limits=spec.limits("real"),
-        q0=spec.home.copy(),
-        frames=KUKA_FRAMES,
-        cartesian_range=0.1,
-    )
-
-
-def icub_urdf() -> Path:
-    """The iCub URDF of example-robot-data, next to the installed Pinocchio."""
-    candidates = [Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"]
-    candidates += [p for p in Path(pin.__file__).resolve().parents if p.name == "cmeel.prefix"]
-    for prefix in candidates:
-        path = prefix / "share" / "example-robot-data" / "robots" / "icub_description" / "robots"
-        path = path / "icub.urdf"
-        if path.is_file():
-            return path
-    raise FileNotFoundError("icub.urdf of example-robot-data not found; pip install example-robot-data")
-
-
-def icub() -> Robot:
-    model = pin.buildModelFromUrdf(str(icub_urdf()))  # fixed base, nq = nv = 32, gravity -9.81 z
-    lo = np.array(model.lowerPositionLimit, dtype=float)
-    hi = np.array(model.upperPositionLimit, dtype=float)
-    # Sanitise the URDF limits: a joint without a finite, non-empty position range gets +-pi, a
-    # missing (non-finite or zero) velocity limit 5 rad/s, a missing torque limit 50 N m. With
-    # example-robot-data 6.0 none of these replacements is triggered; note that its velocity
-    # limits are a uniform 100 rad/s placeholder (kept), so only the torque and braking-distance
-    # rows can bind, and that its wrist torque limits are small (0.45-0.65 N m).
-    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo))
-    lo[bad], hi[bad] = -np.pi, np.pi
-    v_max = np.array(model.velocityLimit, dtype=float)
-    v_max[~np.isfinite(v_max) | (v_max <= 0)] = 5.0
-    tau_max = np.array(model.effortLimit, dtype=float)
-    tau_max[~np.isfinite(tau_max) | (tau_max <= 0)] = 50.0
-    limits = JointLimits(q_min=lo, q_max=hi, v_max=v_max, tau_max=tau_max, braking_acceleration=10.0)
-    return Robot(
-        name="icub",
-        label="iCub fixed base (32 DoF)",
-        pin_model=model,
-        limits=limits,
-        q0=0.5 * (lo + hi),
-        frames=ICUB_FRAMES,
-        cartesian_range=0.1,
-    )
-
-
-ROBOT_BUILDERS = {"kuka": kuka, "icub": icub}
+KUKA_PRESET = "real"
+ROBOT_BUILDERS = {"kuka": lambda: kuka(KUKA_PRESET), "icub": icub}
 MAX_CARTESIAN = {"kuka": len(KUKA_FRAMES), "icub": len(ICUB_FRAMES)}
-
-
-# ---------------------------------------------------------------------------------------- targets
-def target_schedule(robot: Robot, n_cart: int, n_segments: int, seed: int) -> list[tuple[list, np.ndarray]]:
-    """Per segment: the Cartesian targets (one per frame) and the posture target.
-
-    The Cartesian targets are the frame positions at a posture within ``cartesian_range`` rad per
-    joint of the start posture (a few cm away, jointly reachable); the posture target is drawn
-    uniformly within the joint ranges less a 5 % margin (up to a few rad away), so that the joints
-    the Cartesian tasks leave free reach their velocity bounds and come near their position limits.
-    """
-    rng = np.random.default_rng(seed)
-    model = robot.pin_model
-    data = model.createData()
-    lo, hi = robot.limits.q_min, robot.limits.q_max
-    margin = 0.05 * (hi - lo)
-    ids = [model.getFrameId(name) for name in robot.frames[:n_cart]]
-    schedule = []
-    for _ in range(n_segments):
-        offset = rng.uniform(-robot.cartesian_range, robot.cartesian_range, robot.q0.size)
-        pin.framesForwardKinematics(model, data, np.clip(robot.q0 + offset, lo, hi))
-        cartesian = [data.oMf[i].translation.copy() for i in ids]
-        schedule.append((cartesian, rng.uniform(lo + margin, hi - margin)))
-    return schedule
-
-
-# ---------------------------------------------------------------------------------------- closed loop
-def run_config(
-    robot: Robot,
-    controller: str,
-    solver: str,
-    limit_case: str,
-    n_cart: int,
-    ticks: int,
-    warmup: int,
-    hold: int,
-    seed: int,
-) -> dict:
-    """Closed loop of ``warmup + ticks`` ticks; returns the statistics of the timed ticks."""
-    model = robot.robot_model(n_cart)
-    sim_model = robot.pin_model
-    sim_data = sim_model.createData()
-    n = sim_model.nv
-    total = warmup + ticks
-    schedule = target_schedule(robot, n_cart, -(-total // hold), seed)
-    tasks = [FramePositionTask(f, f, schedule[0][0][i]) for i, f in enumerate(robot.frames[:n_cart])]
-    tasks.append(PostureTask("posture", schedule[0][1]))
-    limits = robot.limits if limit_case == "all" else None
-    ctrl = make_controller(controller, model, tasks, limits, dt=DT, solver=solver)
-    nt = len(tasks)
-    alpha = parse_hierarchy(">".join(str(i + 1) for i in range(nt)), nt)
-    q = robot.q0.copy()
-    v = np.zeros(n)
-    compute = np.full(ticks, np.nan)
-    solver_time = np.full(ticks, np.nan)
-    phases: dict[str, np.ndarray] = {}
-    active = np.zeros(ticks, dtype=bool)
-    kinds: dict[str, int] = {}  # active bounds by kind (tau_max, v_min, q_max, ...), in ticks
-    failures: list[dict] = []
-    resets: list[int] = []  # ticks at which the state diverged and was reset
-    v_bound = robot.limits.v_max
-    peak_speed = 0.0  # max over ticks of |v| / v_max (the robot's bounds, also in the eom case)
-    wall = time.perf_counter()
-    for t in range(total):
-        if t % hold == 0 and t:
-            cartesian, posture = schedule[t // hold]
-            for task, target in zip(tasks[:-1], cartesian, strict=True):
-                task.set_target(target)
-            tasks[-1].set_target(posture)
-        try:
-            out = ctrl.compute(q, v, alpha)
-        except (QPSolveError, ValueError) as exc:
-            # QPSolveError: the solver failed; ValueError: the controller rejected its own result
-            # (e.g. "non-finite torque computed"). Either way the tick is a failure, not timed.
-            if t >= warmup:
-                failures.append({"tick": t, "type": type(exc).__name__, "message": str(exc)[:200]})
-            # Fallback: gravity and Coriolis compensation with a joint-space damping of the
-            # accelerations, tau = M (-FALLBACK_DAMPING v) + h (stable at dt = 1 ms whatever the
-            # inertia, unlike a plain torque damping on light distal joints).
-            tau = pin.rnea(sim_model, sim_data, q, v, -FALLBACK_DAMPING * v)
-            if limits is not None:
-                tau = np.clip(tau, -limits.tau_max, limits.tau_max)
-        else:
-            tau = out.tau
-            if t >= warmup:
-                i = t - warmup
-                d = out.diagnostics
-                compute[i] = d.compute_time
-                solver_time[i] = d.solve_time
-                for key, value in d.phase_times.items():
-                    phases.setdefault(key, np.full(ticks, np.nan))[i] = value
-                active[i] = bool(d.active_limits)
-                for kind in {name.split("[")[0] for name in d.active_limits}:
-                    kinds[kind] = kinds.get(kind, 0) + 1
-        qdd = pin.aba(sim_model, sim_data, q, v, tau)
-        v = v + DT * qdd
-        q = q + DT * v
-        peak_speed = max(peak_speed, float(np.max(np.abs(v) / v_bound)))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.max(np.abs(v)) > MAX_SPEED:
-            # Diverged (e.g. a solver returning garbage): count it and restart from the start posture.
-            resets.append(t)
-            q = robot.q0.copy()
-            v = np.zeros(n)
-    wall = time.perf_counter() - wall
-    # Distances of the Cartesian targets from the frames at the start posture, over the segments used.
-    pin.framesForwardKinematics(sim_model, sim_data, robot.q0)
-    start = [sim_data.oMf[sim_model.getFrameId(f)].translation for f in robot.frames[:n_cart]]
-    distances = [np.linalg.norm(c - p) for cart, _ in schedule for c, p in zip(cart, start, strict=True)]
-    ok = np.isfinite(compute)
-    c = compute[ok]
-    result = {
-        "robot": robot.name,
-        "controller": controller,
-        "solver": solver,
-        "limits": limit_case,
-        "n_cartesian": n_cart,
-        "n_tasks": nt,
-        "frames": list(robot.frames[:n_cart]),
-        "hierarchy": ">".join(str(i + 1) for i in range(nt)),
-        "ticks": ticks,
-        "warmup_ticks": warmup,
-        "timed_ticks": int(ok.sum()),
-        "failures": len(failures),
-        "failure_types": {k: sum(f["type"] == k for f in failures) for k in {f["type"] for f in failures}},
-        "divergence_resets": resets,
-        "failure_examples": failures[:3],
-        "wall_time_s": wall,
-        "target_changes": len(schedule) - 1,
-        "cartesian_target_distance_m": (
-            {"mean": float(np.mean(distances)), "min": float(min(distances)), "max": float(max(distances))}
-            if distances
-            else None
-        ),
-        "max_speed_over_bound": peak_speed,
-    }
-    if c.size:
-        ms = c * 1e3
-        result.update(
-            median_ms=float(np.median(ms)),
-            p90_ms=float(np.percentile(ms, 90)),
-            p99_ms=float(np.percentile(ms, 99)),
-            mean_ms=float(ms.mean()),
-            std_ms=float(ms.std(ddof=1)) if ms.size > 1 else 0.0,
-            min_ms=float(ms.min()),
-            max_ms=float(ms.max()),
-            solver_time_median_ms=float(np.median(solver_time[ok]) * 1e3),
-            active_limit_share=float(active[ok].mean()),
-            active_limit_ticks_by_kind=kinds,
-        )
-        phase_sum = np.zeros(int(ok.sum()))
-        medians = {}
-        for key, values in phases.items():
-            medians[key] = float(np.nanmedian(values[ok]) * 1e3)
-            phase_sum += np.nan_to_num(values[ok])
-        for key in PHASES:
-            medians.setdefault(key, 0.0)
-        medians["rest"] = float(np.median(c - phase_sum) * 1e3)
-        result["phase_median_ms"] = medians
-    return result
 
 
 # ---------------------------------------------------------------------------------------- reporting
@@ -423,6 +171,9 @@ def main() -> None:
     for name in args.robots:
         if name not in ROBOT_BUILDERS:
             parser.error(f"unknown robot {name!r}; choose from {sorted(ROBOT_BUILDERS)}")
+    for name in args.limits:
+        if name not in LIMIT_CASES:
+            parser.error(f"unknown limit case {name!r}; choose from {list(LIMIT_CASES)}")
     cart_counts = {name: list(range(MAX_CARTESIAN[name] + 1)) for name in ROBOT_BUILDERS}
     ticks = {"kuka": args.ticks, "icub": args.icub_ticks}
     if args.quick:
@@ -518,7 +269,7 @@ def main() -> None:
                     "limits": args.limits,
                     "cartesian_counts": {k: cart_counts[k] for k in args.robots},
                     "frames": {"kuka": list(KUKA_FRAMES), "icub": list(ICUB_FRAMES)},
-                    "kuka_preset": "real",
+                    "kuka_preset": KUKA_PRESET,
                     "icub_urdf": "/".join(icub_urdf().parts[-5:]) if "icub" in args.robots else None,
                 },
                 "rows": rows,

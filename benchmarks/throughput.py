@@ -35,7 +35,8 @@ import traceback
 from pathlib import Path
 
 import numpy as np
-from bench_common import machine_info
+
+from ghc_gym.experiments.machine import machine_info
 
 N_ENVS = 2
 PACKAGES = (

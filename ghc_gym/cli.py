@@ -87,6 +87,34 @@ def _plot(history: np.ndarray, schedule, path: str) -> None:
     fig.savefig(path, dpi=120)
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ghc_gym.controller import available_solvers
+    from ghc_gym.experiments import Settings, reproduce
+
+    if args.solver not in available_solvers():
+        raise SystemExit(f"--solver {args.solver!r} is not installed; installed: {available_solvers()}")
+    overrides = {"solver": args.solver, "presets": tuple(dict.fromkeys(args.preset))}
+    if args.phase is not None:
+        if not args.phase > 0:
+            raise SystemExit(f"--phase must be positive [s], got {args.phase}")
+        overrides["phase_duration"] = args.phase
+    settings = Settings.make(quick=args.quick, **overrides)
+    summary = reproduce(
+        args.experiments, Path(args.out), settings, workers=args.jobs, show_progress=not args.no_progress
+    )
+    print(f"{'':4} claim")
+    failed = 0
+    for exp in summary["experiments"].values():
+        for c in exp["checks"]:
+            failed += not c["passed"]
+            print(f"{'pass' if c['passed'] else 'FAIL':4} {c['claim']}\n{'':7}ours: {c['reached']}")
+    out = Path(args.out)
+    print(f"wrote {out / 'report.md'}, {out / 'results.json'}, figures/ and data/ in {out}")
+    return 1 if failed and args.strict else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ghc-gym``."""
     parser = argparse.ArgumentParser(
@@ -108,6 +136,32 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--transition", type=float, default=0.5, help="eq. 15 transition time [s]")
     demo.add_argument("--plot", metavar="PNG", help="write a figure of the task errors")
     demo.set_defaults(func=_demo)
+
+    from ghc_gym.experiments.runner import EXPERIMENTS
+
+    names = ", ".join(f"{n} ({e.section})" for n, e in EXPERIMENTS.items())
+    rep = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiments: figures, CSV/JSON data and a Markdown report",
+        description=(
+            "Run the paper's experiments under the 'paper' and 'real' presets, GHC beside HQP, and write "
+            f"PNG figures, CSV/JSON data and report.md into --out. Experiments: {names}."
+        ),
+    )
+    rep.add_argument(
+        "experiments", nargs="*", choices=[[], *EXPERIMENTS], metavar="EXPERIMENT", help="default: all"
+    )
+    rep.add_argument("--out", default="ghc_gym_reproduction", help="output directory (default: %(default)s)")
+    rep.add_argument("--quick", action="store_true", help="short runs at 250 Hz, 7 s phases (for tests)")
+    rep.add_argument(
+        "--preset", nargs="+", choices=["paper", "real"], default=["paper", "real"], help="default: both"
+    )
+    rep.add_argument("--solver", default="piqp", help="QP solver (default: piqp)")
+    rep.add_argument("--phase", type=float, default=None, help="phase duration [s] (default 10, quick 7)")
+    rep.add_argument("--jobs", type=int, default=2, help="worker processes for the closed-loop runs")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep.add_argument("--strict", action="store_true", help="exit with status 1 when a check fails")
+    rep.set_defaults(func=_reproduce)
     return parser
 
 

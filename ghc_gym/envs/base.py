@@ -388,7 +388,7 @@ class GHCEnv(gym.Env, EzPickle):
 
     def _command_alpha(self, target: np.ndarray) -> None:
         """Start an eq. 15 transition to ``target`` unless it is already the target."""
-        if np.allclose(target, self._alpha_to, atol=1e-9, rtol=0.0):
+        if float(np.abs(target - self._alpha_to).max()) <= 1e-9:  # cheaper than np.allclose per tick
             return
         self._alpha_from = self._alpha.copy()
         self._alpha_to = target
@@ -414,11 +414,14 @@ class GHCEnv(gym.Env, EzPickle):
     def _unsafe(self) -> tuple[bool, str]:
         q, v = self.sim.q, self.sim.v
         lim = self.sim.limits
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        # One reduction per check (this runs every tick); numpy's max propagates NaN.
+        over_q = max(float((q - lim.q_max).max()), float((lim.q_min - q).max()))
+        over_v = float((np.abs(v) - UNSAFE_VELOCITY_FACTOR * lim.v_max).max())
+        if not (np.isfinite(over_q) and np.isfinite(over_v)):
             return True, "non-finite state"
-        if np.any(q > lim.q_max + UNSAFE_POSITION_MARGIN) or np.any(q < lim.q_min - UNSAFE_POSITION_MARGIN):
+        if over_q > UNSAFE_POSITION_MARGIN:
             return True, "joint position limit exceeded"
-        if np.any(np.abs(v) > UNSAFE_VELOCITY_FACTOR * lim.v_max):
+        if over_v > 0.0:
             return True, "joint velocity far beyond its bound"
         return False, ""
 

@@ -95,6 +95,11 @@ class Simulation:
         return self.data.qvel[self._qvel].copy()
 
     @property
+    def qacc(self) -> np.ndarray:
+        """``(n,)`` joint accelerations of the last step [rad/s^2] (a copy)."""
+        return self.data.qacc[self._qvel].copy()
+
+    @property
     def bias(self) -> np.ndarray:
         """``(n,)`` Coriolis, centrifugal and gravity torques h(q, v) [N m] (a copy)."""
         return self.data.qfrc_bias[self._qvel].copy()

@@ -1,4 +1,4 @@
-"""What the benchmark scripts share: the description of the machine a run came from."""
+"""The description of the machine a benchmark or reproduction run came from (stored with its results)."""
 
 from __future__ import annotations
 

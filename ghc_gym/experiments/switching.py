@@ -1,0 +1,330 @@
+"""Section 6.1 with static targets (Figs. 2 to 5, Table 1): priority switching, GHC vs HQP.
+
+The schedule ``3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3`` (phases of ``Settings.phase_duration``,
+10 s as in the paper) is played in ``KukaPrioritySwitch-v0`` with the paper-like static targets,
+three times: GHC with eq. 15 transitions of 0.005 s (Fig. 3) and 2 s (Fig. 4), and HQP, which
+switches instantly (Fig. 2). Joint velocity and torque limits are on. Reported: the steady-state
+error of every task in every phase (Table 1, GHC and HQP side by side with their relative gap),
+the running joint-jerk integral of the three runs (Fig. 5), and the largest velocity and torque
+ratios to the limits.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ghc_gym.controller import parse_hierarchy
+from ghc_gym.envs import KukaPrioritySwitchEnv
+from ghc_gym.experiments.base import Check, Experiment
+from ghc_gym.experiments.common import Job, Settings, jerk_integral, schedule_command, steady_state
+from ghc_gym.experiments.plotting import PRESET_LABEL, mark_phases, plot_alphas, plot_errors, pyplot, save
+from ghc_gym.experiments.recording import Progress, Recording, record
+from ghc_gym.robots import get_robot
+from ghc_gym.schedules import PAPER_SCHEDULE, Schedule
+
+__all__ = ["PAPER_TABLE1", "SwitchingExperiment", "top_tasks"]
+
+#: Runs: controller and eq. 15 transition time [s].
+VARIANTS = {"ghc_0.005s": ("ghc", 0.005), "ghc_2s": ("ghc", 2.0), "hqp": ("hqp", 0.0)}
+VARIANT_LABEL = {
+    "ghc_0.005s": "GHC, 0.005 s transitions",
+    "ghc_2s": "GHC, 2 s transitions",
+    "hqp": "HQP (instant)",
+}
+#: Table 1 of the paper: steady-state errors (end effector [m], elbow [m], posture [rad]).
+PAPER_TABLE1 = {
+    "3>2>1": {"ghc": (0.46, 0.40, 2.2e-30), "hqp": (0.46, 0.40, 2.8e-10)},
+    "1>2>3": {"ghc": (1.0e-6, 0.46, 1.8), "hqp": (4.5e-7, 0.46, 1.8)},
+    "2>1>3": {"ghc": (0.42, 2.6e-6, 3.0), "hqp": (0.42, 2.7e-6, 3.1)},
+    "1>3": {"ghc": (3.9e-6, 0.55, 0.79), "hqp": (4.5e-6, 0.55, 0.79)},
+}
+#: A lower-task gap between GHC and HQP above this is explained in the report.
+GAP_THRESHOLD = 0.05
+#: Largest steady-state error of a phase's top task [m or rad] accepted (the paper reaches ~1e-6).
+TOP_TASK_TOLERANCE = 1e-4
+
+
+def top_tasks(hierarchy: str, n_tasks: int = 3) -> list[int]:
+    """Indices of the active tasks that no active task is strictly above."""
+    alpha = parse_hierarchy(hierarchy, n_tasks)
+    active = np.diag(alpha) < 0.5
+    return [i for i in range(n_tasks) if active[i] and not np.any((alpha[i] > 0.5) & active)]
+
+
+def deleted_tasks(hierarchy: str, n_tasks: int = 3) -> list[int]:
+    """Indices of the deleted tasks of a hierarchy."""
+    return [int(i) for i in np.flatnonzero(np.diag(parse_hierarchy(hierarchy, n_tasks)) > 0.5)]
+
+
+def levels_above(hierarchy: str, task: int, n_tasks: int = 3) -> list[int]:
+    """Active tasks strictly above ``task`` in ``hierarchy``."""
+    alpha = parse_hierarchy(hierarchy, n_tasks)
+    active = np.diag(alpha) < 0.5
+    return [j for j in range(n_tasks) if j != task and active[j] and alpha[task, j] > 0.5]
+
+
+class SwitchingExperiment(Experiment):
+    """Priority switching with static targets: Table 1 and Figs. 2 to 5."""
+
+    name = "switching"
+    title = "Priority switching with static targets"
+    section = "6.1, Figs. 2-5, Table 1"
+
+    def schedule(self, settings: Settings, transition: float) -> Schedule:
+        """The paper's schedule with the settings' phase duration."""
+        return Schedule.paper(settings.phase_duration, transition)
+
+    def jobs(self, settings: Settings) -> list[Job]:
+        """Three runs per preset."""
+        ticks = int(round(5 * settings.phase_duration / settings.timestep))
+        return [Job(self.name, p, v, ticks) for p in settings.presets for v in VARIANTS]
+
+    def run(self, job: Job, settings: Settings, progress: Progress | None = None) -> Recording:
+        """Play the schedule with the variant's controller and transition time."""
+        controller, transition = VARIANTS[job.variant]
+        schedule = self.schedule(settings, transition)
+        env = KukaPrioritySwitchEnv(
+            targets="paper",
+            phase_duration=settings.phase_duration,
+            initial_hierarchy="3>2>1",
+            controller=controller,
+            transition_time=transition,
+            **settings.env_kwargs(job.preset),
+        )
+        try:
+            return record(
+                env,
+                schedule_command(env, schedule),
+                5 * settings.phase_duration,
+                job.key,
+                meta={"controller": controller, "transition_time_s": transition, "preset": job.preset},
+                progress=progress,
+            )
+        finally:
+            env.close()
+
+    # ------------------------------------------------------------------ analysis
+    def analyse(self, preset: str, runs: dict[str, Recording], settings: Settings) -> dict[str, Any]:
+        """Table 1 rows, jerk integrals, limit ratios."""
+        schedule = self.schedule(settings, 0.0)
+        env_limits = get_robot("kuka_lwr4").limits(preset)
+        names = runs["hqp"].meta["task_names"]
+        phases = []
+        for k, label in enumerate(schedule.labels):
+            stop = (k + 1) * settings.phase_duration
+            values = {v: steady_state(r, "error", stop, settings.steady_window) for v, r in runs.items()}
+            tops = top_tasks(label)
+            deleted = deleted_tasks(label)
+            tasks = []
+            for i, name in enumerate(names):
+                ghc, hqp = float(values["ghc_0.005s"][i]), float(values["hqp"][i])
+                tasks.append(
+                    {
+                        "task": name,
+                        "ghc": ghc,
+                        "ghc_2s": float(values["ghc_2s"][i]),
+                        "hqp": hqp,
+                        "relative_gap": (ghc - hqp) / hqp if hqp > 0 else float("nan"),
+                        "role": "top" if i in tops else ("deleted" if i in deleted else "lower"),
+                        "above": [names[j] for j in levels_above(label, i)],
+                        "below": [
+                            names[j]
+                            for j in range(len(names))
+                            if j not in deleted and i in levels_above(label, j)
+                        ],
+                        "paper_ghc": PAPER_TABLE1.get(label, {}).get("ghc", (None,) * 3)[i],
+                        "paper_hqp": PAPER_TABLE1.get(label, {}).get("hqp", (None,) * 3)[i],
+                    }
+                )
+            phases.append({"phase": k + 1, "hierarchy": label, "end_s": stop, "tasks": tasks})
+        jerk = {v: float(jerk_integral(r.series["qacc"])[-1]) for v, r in runs.items()}
+        # Jerk gathered around the hierarchy changes (0.5 s before to 3 s after each), and elsewhere.
+        near = {}
+        for v, r in runs.items():
+            cum = jerk_integral(r.series["qacc"])
+            total = 0.0
+            for t0 in schedule.times[1:]:
+                m = r.window(t0 - 0.5, t0 + 3.0)
+                total += float(cum[m][-1] - cum[m][0])
+            near[v] = total
+        limits = {
+            v: {
+                "max_velocity_ratio": float(np.max(np.abs(r.series["v"]) / env_limits.v_max)),
+                "max_torque_ratio": float(np.max(np.abs(r.series["tau"]) / env_limits.tau_max)),
+                "max_slack": float(r.series["slack"].max()),
+                "fallback_ticks": r.meta["fallback_ticks"],
+                "retried_ticks": r.meta["retried_ticks"],
+            }
+            for v, r in runs.items()
+        }
+        top = {
+            v: max(t[v] for p in phases for t in p["tasks"] if t["role"] == "top")
+            for v in ("ghc", "ghc_2s", "hqp")
+        }
+        gaps = [
+            {"phase": p["phase"], "hierarchy": p["hierarchy"], **t}
+            for p in phases
+            for t in p["tasks"]
+            if t["role"] != "top" and abs(t["relative_gap"]) > GAP_THRESHOLD
+        ]
+        return {
+            "preset": preset,
+            "phase_duration_s": settings.phase_duration,
+            "steady_window_s": settings.steady_window,
+            "phases": phases,
+            "top_task_max_error": top,
+            "gaps_above_threshold": gaps,
+            "jerk_integral": jerk,
+            "jerk_near_switches": near,
+            "limits": limits,
+        }
+
+    def checks(self, preset: str, summary: dict[str, Any]) -> list[Check]:
+        """Top-task errors below 1e-4; jerk of GHC 2 s below GHC 0.005 s and HQP."""
+        top = summary["top_task_max_error"]
+        jerk = summary["jerk_integral"]
+        return [
+            Check(
+                f"[{preset}] Table 1: every phase's top task has a steady-state error < "
+                f"{TOP_TASK_TOLERANCE:g} "
+                "(GHC and HQP)",
+                max(top["ghc"], top["hqp"]) < TOP_TASK_TOLERANCE,
+                f"largest: GHC {top['ghc']:.2g}, HQP {top['hqp']:.2g}",
+                "~1e-6 (4.5e-7 to 3.9e-6)",
+            ),
+            Check(
+                f"[{preset}] Fig. 5: joint-jerk integral of GHC with 2 s transitions below GHC 0.005 s and "
+                "HQP",
+                jerk["ghc_2s"] < jerk["ghc_0.005s"] and jerk["ghc_2s"] < jerk["hqp"],
+                f"GHC 2 s {jerk['ghc_2s']:.4g}, GHC 0.005 s {jerk['ghc_0.005s']:.4g}, HQP {jerk['hqp']:.4g} "
+                "rad/s^2",
+                "GHC slow < GHC fast < HQP",
+            ),
+        ]
+
+    # ------------------------------------------------------------------ figures
+    def figures(
+        self, preset: str, runs: dict[str, Recording], summary: dict[str, Any], settings: Settings, out: Path
+    ) -> list[Path]:
+        """Figs. 2, 3, 4 (alphas and errors) and 5 (jerk)."""
+        plt = pyplot()
+        paths = []
+        end = 5 * settings.phase_duration
+        for variant, rec in runs.items():
+            schedule = self.schedule(settings, VARIANTS[variant][1])
+            if variant == "hqp":
+                fig, ax = plt.subplots(figsize=(10, 4.2))
+                axes = [ax]
+            else:
+                fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, height_ratios=[1, 2])
+                plot_alphas(axes[0], rec)
+                axes[0].legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+            plot_errors(axes[-1], rec)
+            axes[-1].legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+            for ax in axes:
+                mark_phases(ax, schedule, label=ax is axes[0], end=end)
+            axes[-1].set_xlabel("time [s]")
+            fig.suptitle(
+                f"Task errors with static targets, {VARIANT_LABEL[variant]}\n{PRESET_LABEL[preset]}",
+                fontsize=11,
+            )
+            fig.tight_layout()
+            paths.append(save(fig, out / f"switching_{preset}_{variant}.png"))
+        fig, ax = plt.subplots(figsize=(10, 4.2))
+        for variant, rec in runs.items():
+            ax.plot(rec.t, jerk_integral(rec.series["qacc"]), lw=1.5, label=VARIANT_LABEL[variant])
+        mark_phases(ax, self.schedule(settings, 0.0), end=end)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(r"$\sum_j \int_0^t |\dddot q_j|\,dt$ [rad/s$^2$]")
+        ax.set_title(f"Integral of absolute joint jerk (Fig. 5)\n{PRESET_LABEL[preset]}", fontsize=11, pad=18)
+        ax.legend(loc="upper left")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        paths.append(save(fig, out / f"switching_{preset}_jerk.png"))
+        return paths
+
+    # ------------------------------------------------------------------ report
+    def report(self, summaries: dict[str, dict[str, Any]], settings: Settings) -> str:
+        """Table 1 analogue per preset, the gaps and their explanation, jerk and limits."""
+        lines = [
+            f"Schedule `{PAPER_SCHEDULE}`, {settings.phase_duration:g} s phases, static paper-like targets, "
+            f"joint velocity and torque limits on. Steady state = mean error over the last "
+            f"{settings.steady_window:g} s of a phase. GHC = the run with 0.005 s transitions (the 2 s run "
+            "in its own column); gap = (GHC - HQP) / HQP. Task 1: end effector [m], 2: elbow [m], "
+            "3: posture [rad]. Roles: **top** = no active task above it, *del.* = deleted.",
+            "",
+        ]
+        for preset, s in summaries.items():
+            lines += [f"#### Table 1 analogue, {PRESET_LABEL[preset]}", ""]
+            lines += [
+                "| phase | hierarchy | task | role | GHC | GHC 2 s | HQP | gap | paper GHC | paper HQP |",
+                "|---|---|---|---|---|---|---|---|---|---|",
+            ]
+            for p in s["phases"]:
+                for i, t in enumerate(p["tasks"]):
+                    role = {"top": "**top**", "deleted": "*del.*", "lower": "lower"}[t["role"]]
+                    paper_g = "" if t["paper_ghc"] is None else f"{t['paper_ghc']:.2g}"
+                    paper_h = "" if t["paper_hqp"] is None else f"{t['paper_hqp']:.2g}"
+                    lines.append(
+                        f"| {p['phase']} | {p['hierarchy']} | {i + 1} | {role} | {t['ghc']:.2e} | "
+                        f"{t['ghc_2s']:.2e} | {t['hqp']:.2e} | {t['relative_gap']:+.1%} | {paper_g} | "
+                        f"{paper_h} |"
+                    )
+            jerk = s["jerk_integral"]
+            near = s["jerk_near_switches"]
+            lines += [
+                "",
+                "Joint-jerk integral at the end of the run (Fig. 5) [rad/s^2], and the part gathered from "
+                "0.5 s before to 3 s after each hierarchy change:",
+                "",
+                "| run | total | near changes | max v / v_max | max tau / tau_max | QP retries | fallbacks |",
+                "|---|---|---|---|---|---|---|",
+            ]
+            for v in VARIANTS:
+                lim = s["limits"][v]
+                lines.append(
+                    f"| {VARIANT_LABEL[v]} | {jerk[v]:.4g} | {near[v]:.4g} | {lim['max_velocity_ratio']:.4f} "
+                    "| "
+                    f"{lim['max_torque_ratio']:.4f} | {lim['retried_ticks']} | {lim['fallback_ticks']} |"
+                )
+            lines += ["", *self._gap_notes(s), ""]
+        return "\n".join(lines)
+
+    def _gap_notes(self, s: dict[str, Any]) -> list[str]:
+        gaps = s["gaps_above_threshold"]
+        if not gaps:
+            return ["No lower or deleted task differs by more than 5 % between GHC and HQP."]
+        out = [
+            f"Gaps above {GAP_THRESHOLD:.0%} (lower and deleted tasks). Why: in eq. 13 a lower task i is "
+            "asked to track its desired acceleration with its *own* variable q''_i, while the arm moves "
+            "with P_i q''_i (plus the other tasks' projected accelerations); nothing asks the actual task "
+            "acceleration J_i q'' to be the desired one. At a static equilibrium HQP stops where the lower "
+            "task's error is minimal under the higher tasks (a strict order); GHC stops where the "
+            "projected acceleration of task i is cancelled by those of the tasks below it, so a middle "
+            "task gives part of its error to the task under it. The signature, visible below, is a "
+            "positive gap (GHC worse) on a middle task together with a negative gap (GHC better) on the "
+            "task under it; the top task is unaffected.",
+            "",
+        ]
+        for g in gaps:
+            if g["role"] == "deleted":
+                why = (
+                    "deleted task: nothing controls it, its error is wherever the remaining tasks leave "
+                    "the arm"
+                )
+            elif g["relative_gap"] > 0 and g["below"]:
+                why = (
+                    f"GHC worse: below {', '.join(g['above'])}, it yields to {', '.join(g['below'])} (eq. 13)"
+                )
+            elif g["relative_gap"] < 0:
+                why = f"GHC better: it gains what {', '.join(g['above'])} yield to it (eq. 13)"
+            else:
+                why = f"below {', '.join(g['above'])}: eq. 13 does not compensate their effect on it"
+            out.append(
+                f"- phase {g['phase']} `{g['hierarchy']}`, {g['task']}: GHC {g['ghc']:.3g}, HQP "
+                f"{g['hqp']:.3g} ({g['relative_gap']:+.1%}); {why}."
+            )
+        return out
