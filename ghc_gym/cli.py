@@ -95,6 +95,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     if args.solver not in available_solvers():
         raise SystemExit(f"--solver {args.solver!r} is not installed; installed: {available_solvers()}")
+    if args.jobs < 1:
+        raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
     overrides = {"solver": args.solver, "presets": tuple(dict.fromkeys(args.preset))}
     if args.phase is not None:
         if not args.phase > 0:

@@ -94,7 +94,7 @@ def test_table1_gaps_above_5_percent_are_listed_and_explained(quick, preset):
         line = next(
             ln
             for ln in report.splitlines()
-            if ln.startswith(f"- phase {g['phase']} `{g['hierarchy']}`, {g['task']}:")
+            if ln.startswith(f"- {preset}, phase {g['phase']} `{g['hierarchy']}`, {g['task']}:")
         )
         assert f"{g['relative_gap']:+.1%}" in line and ("eq. 13" in line or "deleted" in line)
 
@@ -111,8 +111,12 @@ def test_fig5_jerk_of_slow_ghc_below_fast_ghc_and_hqp(quick, preset):
 def test_switching_runs_respect_limits_without_fallback(quick, preset):
     _, summary = quick
     for variant, lim in experiment(summary, "switching", preset)["limits"].items():
-        assert lim["max_velocity_ratio"] <= 1 + 1e-6, variant
-        assert lim["max_torque_ratio"] <= 1 + 1e-6, variant
+        # GHC: one QP, bounds met to the solver's accuracy. HQP: each lower level of the cascade
+        # widens the inequality rows by 5e-5 (rad/s^2, N m) so that piqp finds them feasible, which
+        # lets the next velocity exceed its bound by a few 1e-6 relative.
+        tol = 1e-5 if variant == "hqp" else 1e-6
+        assert lim["max_velocity_ratio"] <= 1 + tol, variant
+        assert lim["max_torque_ratio"] <= 1 + tol, variant
         assert lim["fallback_ticks"] == 0, variant
 
 
@@ -263,6 +267,8 @@ def test_cli_rejects_unknown_experiments_and_bad_arguments(tmp_path):
         main(["reproduce", "nonsense", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="not installed"):
         main(["reproduce", "--solver", "nosuchsolver", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="--jobs"):
+        main(["reproduce", "--jobs", "0", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="--phase"):
         main(["reproduce", "--phase", "-1", "--out", str(tmp_path)])
     with pytest.raises(ValueError, match="unknown experiments"):

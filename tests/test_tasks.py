@@ -85,7 +85,7 @@ def test_force_task_through_inverse_operational_space_inertia(seed, desired, mea
         task.set_measured_force(measured)
         t = task.terms(state, 0.001)
         err = desired - measured
-        ff = err if in_dynamics else desired
+        ff = 0.0 if in_dynamics else desired  # with the wrench in the EoM only the correction
         np.testing.assert_allclose(
             t.desired_acceleration, [lam_inv * (ff + 0.5 * err) - 20 * xd], rtol=1e-9, atol=1e-9
         )

@@ -272,15 +272,19 @@ class ForceTask(Task):
     environment, and forces are what the robot exerts on the environment along it (positive =
     pushing). The measured force comes from :meth:`set_measured_force` each tick.
 
-    The commanded force is a PI law with feed-forward, ``f_c = f_ff + kp_f e_f + ki_f int(e_f)``
-    with ``e_f = f* - f_measured``, mapped to an acceleration by the inverse operational-space
-    inertia ``Lambda^-1 = J M^-1 J^T`` (eq. 3), plus a damping term on the velocity along the
-    direction: ``xdd^d = Lambda^-1 f_c - kd_v xd``.
+    The commanded force is a PI law, ``f_c = f_ff + kp_f e_f + ki_f int(e_f)`` with
+    ``e_f = f* - f_measured``, mapped to an acceleration by the inverse operational-space inertia
+    ``Lambda^-1 = J M^-1 J^T`` (eq. 3), plus a damping term on the velocity along the direction:
+    ``xdd^d = Lambda^-1 f_c - kd_v xd``.
 
     When the controller's equation of motion already contains the measured contact wrench
-    (``wrench_in_dynamics=True``, the default), its torques already reproduce the measured force,
-    so the feed-forward is the remaining difference ``f_ff = f* - f_measured``. Without it the
-    feed-forward is the whole desired force ``f_ff = f*``.
+    (``wrench_in_dynamics=True``, the default), its torques already reproduce the measured force
+    and ``f_c`` is the correction to add: ``f_ff = 0``. Without it ``f_ff = f*``. The correction
+    is not applied in full: against a stiff surface the force changes within a tick by about
+    ``g kp_f e_f``, where ``g = Lambda_zz (Lambda^-1)_zz >= 1`` couples the pushing direction with
+    the others (``g`` ~ 9 for the LWR at the first contact of ``KukaForce-v0``, ~1-1.5 once the
+    tool points down), and the loop is stable for ``g kp_f < 2``: hence ``kp_f = 0.15`` and an
+    integral gain that removes the remaining error within a fraction of a second.
 
     Args:
         name: task name.
@@ -300,8 +304,8 @@ class ForceTask(Task):
         frame: str,
         direction: Sequence[float] | np.ndarray,
         desired_force: float,
-        kp: float = 0.5,
-        ki: float = 5.0,
+        kp: float = 0.15,
+        ki: float = 20.0,
         kd_velocity: float = 20.0,
         wrench_in_dynamics: bool = True,
         integral_limit: float = 50.0,
@@ -346,7 +350,7 @@ class ForceTask(Task):
         if self.ki > 0.0:
             bound = self.integral_limit / self.ki
             self.integral = float(np.clip(self.integral + err * dt, -bound, bound))
-        feedforward = err if self.wrench_in_dynamics else self.target
+        feedforward = 0.0 if self.wrench_in_dynamics else self.target
         return feedforward + self.kp * err + self.ki * self.integral
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:

@@ -21,8 +21,8 @@ TABLE_HALF_SIZE = np.array([0.25, 0.3])
 START_POSTURE = np.array([0.0, 0.3, 0.0, -1.5, 0.0, -0.9, 0.0])
 #: Posture target: the tool pointing down onto the table.
 DOWN_POSTURE = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 0.8, 0.0])
-#: Desired force per preset [N]. Under the paper's 1.5 N m bound, 2 N already saturates joint 2
-#: (the contact point is ~0.6 m from its axis and the other tasks need torque too).
+#: Desired force per preset [N]. Under the paper's 1.5 N m bound 2 N still holds and 3 N saturates
+#: joint 2 (the contact point is ~0.6 m from its axis and the other tasks need torque too).
 DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
 
 
@@ -35,22 +35,24 @@ class KukaForceEnv(GHCEnv):
     **Tasks.** 1 ``ee``: hybrid end-effector task (:class:`HybridForcePositionTask`): horizontal
     position (task 1a) always; vertically a motion task towards 0.01 m below the table top until
     the measured contact force exceeds ``contact_threshold`` (0.1 N), then a force task (1b)
-    through eq. 3 with PI + feed-forward on the measured force. 2 ``elbow``: elbow position held
+    through eq. 3 with a PI law on the measured force. 2 ``elbow``: elbow position held
     at its start position. 3 ``posture``: the tool pointing down. The episode starts with the end
     effector above the target, the tool pointing up, and the hierarchy ``2>1>3`` (elbow dominant);
     the paper switches to ``1>2>3``.
 
-    **Contact.** MuJoCo's contact force on the tool tip is measured every tick, passed to the
-    controller's equation of motion as ``J_c^T w`` (``w`` the force of the table on the robot,
-    world axes, ``J_c`` the tool tip's translational Jacobian), and to the force task as the force
-    the robot exerts downwards (positive = pushing). Desired force: ``desired_force`` [N], by
-    default 1 N under ``preset="paper"`` (1.5 N m torques: 2 N saturates joint 2) and 10 N under
-    ``"real"``. The force row stays active until the force has been below the threshold for
-    50 ticks (hysteresis).
+    **Contact.** MuJoCo's contact force on the tool tip is measured every tick; its normal
+    component is passed to the controller's equation of motion as ``J_c^T w`` (``w`` the force of
+    the table on the robot, world axes, ``J_c`` the tool tip's translational Jacobian; the
+    friction is left out, as the controller would otherwise cancel it until the tip slides), and
+    to the force task as the force the robot exerts downwards (positive = pushing). Desired force:
+    ``desired_force`` [N], by default 1 N under ``preset="paper"`` (1.5 N m torques: 2 N still
+    holds, 3 N saturates joint 2) and 10 N under ``"real"``. The force row stays active until the
+    force has been below the threshold for 50 ticks (hysteresis).
 
     **Preset.** Unlike the other envs the default is ``preset="real"`` (gravity, datasheet
-    limits): under ``"paper"`` (1.5 N m) joint 2 saturates once the tool presses on the table
-    while the elbow and posture tasks act, and the measured force then overshoots 1 N by ~70 %.
+    limits): a force task is about pushing against gravity-loaded contact. Under ``"paper"`` the
+    1 N default is regulated too (within 5 % from 0.2 s after the impact in the paper's schedule),
+    with little torque margin left on joint 2.
 
     **Reward.** ``-(w_xy |e_xy| / 0.01 m + w_f |f - f*| / f* + w_elbow |e_elbow| / 0.1 m)`` with
     ``reward_weights = (1, 1, 0.1)``; terms in ``info["reward_terms"]``; ``info["contact_force"]``
@@ -152,9 +154,13 @@ class KukaForceEnv(GHCEnv):
     def _contact(self):
         if not np.any(self._wrench):
             return None
+        # Only the normal force enters the controller's equation of motion. With the friction in
+        # it too, the controller would cancel the friction every tick, the friction would grow in
+        # response until the tip slides (tangential positions are regulated by task 1a instead).
+        normal = np.array([0.0, 0.0, self._wrench[2]])
         # MuJoCo's Jacobian of the state just simulated (the controller's model would evaluate
         # the whole dynamics a second time this tick for it).
-        return self.sim.site_jacobian(self.robot.ee_site), self._wrench
+        return self.sim.site_jacobian(self.robot.ee_site), normal
 
     def _extra_info(self) -> dict[str, Any]:
         return {"contact_force": self.measured_force, "in_contact": bool(self._ee_task.in_contact)}

@@ -31,7 +31,7 @@ SWITCH_TIME = 1.0
 TRANSITION = 2.0
 #: Desired force per preset [N]: what the preset's torque bounds let the arm hold while the elbow
 #: and posture tasks act (under the paper's 1.5 N m, joint 2 saturates above ~1 N).
-DESIRED_FORCE = {"paper": 0.5, "real": 10.0}
+DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
 #: The force error must stay below this share of the desired force from 1 s after the impact.
 FORCE_TOLERANCE = 0.05
 SETTLE_AFTER = 1.0
@@ -50,7 +50,7 @@ class ForceExperiment(Experiment):
 
     def duration(self, settings: Settings) -> float:
         """Length of the run [s]."""
-        return 6.0 if settings.quick else 10.0
+        return 7.0 if settings.quick else 10.0
 
     def timestep(self, settings: Settings) -> float:
         """Control period [s]: at most 1 ms even in quick runs (the impact needs it)."""

@@ -324,7 +324,7 @@ class SwitchingExperiment(Experiment):
             else:
                 why = f"below {', '.join(g['above'])}: eq. 13 does not compensate their effect on it"
             out.append(
-                f"- phase {g['phase']} `{g['hierarchy']}`, {g['task']}: GHC {g['ghc']:.3g}, HQP "
-                f"{g['hqp']:.3g} ({g['relative_gap']:+.1%}); {why}."
+                f"- {s['preset']}, phase {g['phase']} `{g['hierarchy']}`, {g['task']}: "
+                f"GHC {g['ghc']:.3g}, HQP {g['hqp']:.3g} ({g['relative_gap']:+.1%}); {why}."
             )
         return out
