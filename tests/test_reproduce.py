@@ -21,6 +21,7 @@ from hypothesis.extra.numpy import arrays
 
 from ghc_gym.experiments import EXPERIMENTS, Settings, jerk_integral, reproduce
 from ghc_gym.experiments.force import FORCE_TOLERANCE, SETTLE_AFTER
+from ghc_gym.experiments.plotting import PRESET_LABEL
 from ghc_gym.experiments.progress import ProgressBar
 from ghc_gym.experiments.switching import GAP_THRESHOLD, top_tasks
 from ghc_gym.robots import get_robot
@@ -90,13 +91,26 @@ def test_table1_gaps_above_5_percent_are_listed_and_explained(quick, preset):
     ]
     assert [(g["phase"], g["task"]) for g in s["gaps_above_threshold"]] == expected
     report = (out / "report.md").read_text()
+    (section,) = [x for x in report.split("#### Table 1 analogue, ") if x.startswith(PRESET_LABEL[preset])]
     for g in s["gaps_above_threshold"]:
-        line = next(
+        (row,) = [
             ln
-            for ln in report.splitlines()
-            if ln.startswith(f"- {preset}, phase {g['phase']} `{g['hierarchy']}`, {g['task']}:")
-        )
-        assert f"{g['relative_gap']:+.1%}" in line and ("eq. 13" in line or "deleted" in line)
+            for ln in section.splitlines()
+            if ln.startswith(f"| {g['phase']} | `{g['hierarchy']}` | {g['task']} |")
+        ]
+        assert f"{g['relative_gap']:+.1%}" in row
+        why = row.rstrip(" |").rsplit("|", 1)[1].strip()
+        assert why, row
+        if g["role"] != "lower":
+            continue
+        # The explanation is measured: HQP's lower task rests at a minimum of its error under the
+        # higher tasks (free gradient ~0); where GHC's is worse, GHC's end state has gradient left.
+        assert g["free_gradient_hqp"] < 0.05, g
+        if not g["below"]:  # the lowest task (posture, J = I) is at its minimum under both
+            assert g["free_gradient_ghc_0.005s"] < 0.05, g
+        elif g["relative_gap"] > 0:
+            assert g["free_gradient_ghc_0.005s"] > 2 * g["free_gradient_hqp"], g
+            assert "eq. 13" in why
 
 
 @pytest.mark.parametrize("preset", PRESETS)

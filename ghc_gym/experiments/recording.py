@@ -116,6 +116,7 @@ def record(
         "alpha": np.empty((n_ticks, nt * nt)),
         "error": np.empty((n_ticks, nt)),
         "tau": np.empty((n_ticks, n)),
+        "q": np.empty((n_ticks, n)),
         "v": np.empty((n_ticks, n)),
         "qacc": np.empty((n_ticks, n)),
         "slack": np.empty(n_ticks),
@@ -133,6 +134,7 @@ def record(
         out["alpha"][k] = env.alpha.ravel()
         out["error"][k] = list(info["task_errors"].values())
         out["tau"][k] = info["tau"]
+        out["q"][k] = env.sim.q
         out["v"][k] = env.sim.v
         out["qacc"][k] = env.sim.qacc
         out["slack"][k] = info["slack_max"]
@@ -152,6 +154,7 @@ def record(
         "alpha": [f"{a},{b}" for a in names for b in names],
         "error": names,
         "tau": [f"j{j + 1}" for j in range(n)],
+        "q": [f"j{j + 1}" for j in range(n)],
         "v": [f"j{j + 1}" for j in range(n)],
         "qacc": [f"j{j + 1}" for j in range(n)],
     }

@@ -22,12 +22,22 @@ DIFFERENCES = """\
   piqp (or the solver chosen) instead of CasADi's QP solver. The top tasks' residual errors are set
   by the solver tolerance and the regularisation (w_r = 0.01 as in the paper), ~1e-7 here against
   ~1e-6 there.
-- **HQP.** Ours is a cascade of QPs in which each level keeps the optima of the higher ones through
-  a null-space parametrisation, with the same limits and the same regularisation; the paper's HQP
-  (Escande et al.) solves the same hierarchy with a dedicated solver. Both are strict, so the top
-  tasks agree; lower tasks differ where the two controllers settle the remaining freedom differently.
-- **Contact.** The table is a MuJoCo box with soft contact; the impact peak and the force ripple
-  depend on its contact parameters and on the force task's gains (PI on the measured force).
+- **HQP, and the lower tasks of Table 1.** Ours is a cascade of QPs in which each level keeps the
+  optima of the higher ones through a null-space parametrisation, with the same limits and the
+  same regularisation; the paper's HQP (Escande et al.) solves the same hierarchy with a dedicated
+  solver. Both are strict, so the top tasks agree. The paper's Table 1 shows equal lower-task errors
+  for GHC and HQP; ours differ by up to ~50 % on the middle task of a phase (GHC worse) and ~17 %
+  on the posture (GHC better), for the measured reason given under the table: eq. 13 does not
+  compensate the higher tasks' projection of a lower task, so GHC's middle task stops before the
+  minimum HQP reaches. With the paper's (unpublished) targets the two minima may simply have
+  been closer.
+- **Contact.** The table is a MuJoCo box with soft contact; the impact peak depends on its contact
+  parameters and on the approach speed. The force task is a PI law on the measured force, mapped
+  through eq. 3; since the measured normal force enters the equation of motion, the PI only adds a
+  correction, with a proportional gain of 0.15 (a stiff contact makes the force follow the command
+  within a tick, amplified ~9 times at the first contact here: a larger gain chatters). The
+  friction force is kept out of the equation of motion (the controller would cancel it until the
+  tip slides). The paper gives neither its force gains nor its desired force.
 - **Timing.** Python + NumPy + Pinocchio + a compiled QP solver on one core of this machine,
   against the paper's C++ on "a standard Linux PC" of its time; the absolute numbers compare
   implementations and machines, not only formulations. Our GHC eliminates the per-task

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ghc_gym.controller import parse_hierarchy
+from ghc_gym.controller import RobotModel, parse_hierarchy
 from ghc_gym.envs import KukaPrioritySwitchEnv
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, jerk_integral, schedule_command, steady_state
@@ -66,6 +66,34 @@ def levels_above(hierarchy: str, task: int, n_tasks: int = 3) -> list[int]:
     return [j for j in range(n_tasks) if j != task and active[j] and alpha[task, j] > 0.5]
 
 
+def free_gradient(
+    model: RobotModel, q: np.ndarray, targets: dict[str, list[float]], task: str, above: list[str]
+) -> float:
+    """How far a lower task is from its best error under the higher tasks, at configuration ``q``.
+
+    ``|N J^T e| / |J^T e|`` with ``J``, ``e`` the task's Jacobian and error and ``N`` the null-space
+    projector of the tasks ``above``: the share of the error's gradient that moves the higher
+    tasks leave free could still follow. HQP comes to rest where it is 0 (a strict hierarchy's
+    lower task is at a minimum of its error along those motions); a positive value at rest means
+    the task stopped while its error could still shrink without disturbing the higher tasks.
+    """
+    state = model.compute(np.asarray(q, dtype=float), np.zeros(len(q)))
+
+    def terms(name: str) -> tuple[np.ndarray, np.ndarray]:
+        if name == "posture":
+            return np.eye(len(q)), np.asarray(targets[name]) - q
+        f = state.frame(name)
+        return f.jacobian[:3], np.asarray(targets[name]) - f.position
+
+    jac, err = terms(task)
+    n = np.eye(len(q))
+    if above:
+        stacked = np.vstack([terms(a)[0] for a in above])
+        n = n - np.linalg.pinv(stacked) @ stacked
+    grad = jac.T @ err
+    return float(np.linalg.norm(n @ grad) / max(np.linalg.norm(grad), 1e-300))
+
+
 class SwitchingExperiment(Experiment):
     """Priority switching with static targets: Table 1 and Figs. 2 to 5."""
 
@@ -95,7 +123,7 @@ class SwitchingExperiment(Experiment):
             **settings.env_kwargs(job.preset),
         )
         try:
-            return record(
+            rec = record(
                 env,
                 schedule_command(env, schedule),
                 5 * settings.phase_duration,
@@ -105,6 +133,8 @@ class SwitchingExperiment(Experiment):
             )
         finally:
             env.close()
+        rec.meta["targets"] = {t.name: t.target.tolist() for t in env.tasks}
+        return rec
 
     # ------------------------------------------------------------------ analysis
     def analyse(self, preset: str, runs: dict[str, Recording], settings: Settings) -> dict[str, Any]:
@@ -165,11 +195,21 @@ class SwitchingExperiment(Experiment):
             for v in ("ghc", "ghc_2s", "hqp")
         }
         gaps = [
-            {"phase": p["phase"], "hierarchy": p["hierarchy"], **t}
+            {"phase": p["phase"], "hierarchy": p["hierarchy"], "end_s": p["end_s"], **t}
             for p in phases
             for t in p["tasks"]
             if t["role"] != "top" and abs(t["relative_gap"]) > GAP_THRESHOLD
         ]
+        model = get_robot("kuka_lwr4").robot_model(preset)
+        for g in gaps:
+            if g["role"] != "lower":
+                continue
+            for v in ("ghc_0.005s", "hqp"):
+                r = runs[v]
+                last = np.flatnonzero(r.window(g["end_s"] - settings.steady_window, g["end_s"]))[-1]
+                g[f"free_gradient_{v}"] = free_gradient(
+                    model, r.series["q"][last], r.meta["targets"], g["task"], g["above"]
+                )
         return {
             "preset": preset,
             "phase_duration_s": settings.phase_duration,
@@ -298,33 +338,35 @@ class SwitchingExperiment(Experiment):
         if not gaps:
             return ["No lower or deleted task differs by more than 5 % between GHC and HQP."]
         out = [
-            f"Gaps above {GAP_THRESHOLD:.0%} (lower and deleted tasks). Why: in eq. 13 a lower task i is "
-            "asked to track its desired acceleration with its *own* variable q''_i, while the arm moves "
-            "with P_i q''_i (plus the other tasks' projected accelerations); nothing asks the actual task "
-            "acceleration J_i q'' to be the desired one. At a static equilibrium HQP stops where the lower "
-            "task's error is minimal under the higher tasks (a strict order); GHC stops where the "
-            "projected acceleration of task i is cancelled by those of the tasks below it, so a middle "
-            "task gives part of its error to the task under it. The signature, visible below, is a "
-            "positive gap (GHC worse) on a middle task together with a negative gap (GHC better) on the "
-            "task under it; the top task is unaffected.",
+            f"Gaps above {GAP_THRESHOLD:.0%} (lower and deleted tasks), and why. Eq. 13 evaluates each "
+            "task's cost on its own variable q''_i, while the arm performs the projected P_i q''_i: "
+            "nothing makes the performed task acceleration the desired one, i.e. GHC does not "
+            "compensate what the higher tasks' projectors do to a lower task. HQP does (each level "
+            "is solved given the higher ones), so its lower task comes to rest at a minimum of its error "
+            "along the motions the higher tasks leave free, and GHC's may stop before it. The column "
+            "*free gradient* measures it at the end of the phase: |N J^T e| / |J^T e| (N: null space "
+            "of the higher tasks; 0 = nothing left to gain without disturbing them). The lowest task "
+            "(posture, J = I) is at its minimum under both controllers; its gap follows from where the "
+            "task above it settled. Where a controller settles also depends on the path (the earlier "
+            "phases): the arm is redundant and a lower task has several local minima.",
             "",
+            "| phase | hierarchy | task | GHC | HQP | gap | free gradient, GHC | free gradient, HQP | why |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for g in gaps:
             if g["role"] == "deleted":
-                why = (
-                    "deleted task: nothing controls it, its error is wherever the remaining tasks leave "
-                    "the arm"
-                )
-            elif g["relative_gap"] > 0 and g["below"]:
-                why = (
-                    f"GHC worse: below {', '.join(g['above'])}, it yields to {', '.join(g['below'])} (eq. 13)"
-                )
-            elif g["relative_gap"] < 0:
-                why = f"GHC better: it gains what {', '.join(g['above'])} yield to it (eq. 13)"
+                why = "deleted: nothing controls it"
+                fg = ("", "")
             else:
-                why = f"below {', '.join(g['above'])}: eq. 13 does not compensate their effect on it"
+                fg = (f"{g['free_gradient_ghc_0.005s']:.3f}", f"{g['free_gradient_hqp']:.3f}")
+                if not g["below"]:
+                    why = f"lowest task: follows from where {', '.join(g['above'])} settled"
+                elif g["free_gradient_ghc_0.005s"] > 2 * g["free_gradient_hqp"]:
+                    why = "GHC stops short of the minimum under the higher tasks (eq. 13)"
+                else:
+                    why = "another local minimum (path-dependent)"
             out.append(
-                f"- {s['preset']}, phase {g['phase']} `{g['hierarchy']}`, {g['task']}: "
-                f"GHC {g['ghc']:.3g}, HQP {g['hqp']:.3g} ({g['relative_gap']:+.1%}); {why}."
+                f"| {g['phase']} | `{g['hierarchy']}` | {g['task']} | {g['ghc']:.3g} | {g['hqp']:.3g} | "
+                f"{g['relative_gap']:+.1%} | {fg[0]} | {fg[1]} | {why} |"
             )
         return out
