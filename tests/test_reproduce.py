@@ -134,6 +134,19 @@ def test_switching_runs_respect_limits_without_fallback(quick, preset):
         assert lim["fallback_ticks"] == 0, variant
 
 
+@pytest.mark.parametrize("preset", PRESETS)
+def test_top_task_kept_on_top_is_disturbed_only_where_a_bound_binds(quick, preset):
+    _, summary = quick
+    (kept,) = experiment(summary, "switching", preset)["top_task_kept"]
+    assert (kept["phase"], kept["task"]) == (5, "ee")  # 1>3 => 1>2>3: the elbow re-inserted below
+    for variant in ("ghc_0.005s", "ghc_2s", "hqp"):
+        x = kept[variant]
+        if x["peak_error"] > 1e-3:  # a disturbance of the top task above a millimetre ...
+            assert max(x["max_velocity_ratio"], x["max_torque_ratio"]) > 0.999, (variant, x)  # ... is a bound
+    # GHC's top task stays within 0.1 mm through the insertion here.
+    assert kept["ghc_0.005s"]["peak_error"] < 1e-4 and kept["ghc_2s"]["peak_error"] < 1e-4
+
+
 @given(arrays(np.float64, (20, 3), elements=st.floats(-1e3, 1e3)), st.floats(-1e3, 1e3))
 def test_jerk_integral_is_the_total_variation_of_the_accelerations(qacc, offset):
     cum = jerk_integral(qacc)

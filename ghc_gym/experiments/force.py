@@ -203,15 +203,15 @@ class ForceExperiment(Experiment):
             for ax in axes:
                 ax.axvline(t0, color="C3", lw=0.8, ls=":")
                 ax.axvline(t0 + SETTLE_AFTER, color="C2", lw=0.8, ls=":")
-            axes[2].text(t0, 0.97 * top, " impact", color="C3", fontsize=8, va="top")
+            axes[2].text(t0, 0.6 * top, "impact ", color="C3", fontsize=8, ha="right")
             axes[2].text(
-                t0 + SETTLE_AFTER, 0.85 * top, f" +{SETTLE_AFTER:g} s", color="C2", fontsize=8, va="top"
+                t0 + SETTLE_AFTER, 0.6 * top, f" impact + {SETTLE_AFTER:g} s", color="C2", fontsize=8
             )
             if summary["impact_peak_n"] > top:
                 axes[2].annotate(
-                    f"peak {summary['impact_peak_n']:.3g} N",
+                    f"impact peak {summary['impact_peak_n']:.3g} N (off scale)",
                     xy=(t0, top),
-                    xytext=(t0 + 0.3, 0.9 * top),
+                    xytext=(t0 + 0.4, 0.85 * top),
                     fontsize=8,
                     arrowprops={"arrowstyle": "->", "lw": 0.8},
                 )

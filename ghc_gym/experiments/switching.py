@@ -210,8 +210,27 @@ class SwitchingExperiment(Experiment):
                 g[f"free_gradient_{v}"] = free_gradient(
                     model, r.series["q"][last], r.meta["targets"], g["task"], g["above"]
                 )
+        # Phases whose top task stays on top across the change (the elbow's re-insertion under the
+        # end effector): how much the change disturbs the top task, and whether a bound binds.
+        kept = []
+        for k in range(1, len(schedule.labels)):
+            top_k = top_tasks(schedule.labels[k])
+            if top_k != top_tasks(schedule.labels[k - 1]):
+                continue
+            t0, t1 = schedule.times[k], schedule.times[k] + settings.phase_duration
+            entry = {"phase": k + 1, "hierarchy": schedule.labels[k], "task": names[top_k[0]]}
+            for v, r in runs.items():
+                m = r.window(t0, t1)
+                entry[v] = {
+                    "peak_error": float(r.series["error"][m, top_k[0]].max()),
+                    "error_before": float(r.series["error"][r.window(t0 - 0.1, t0), top_k[0]].mean()),
+                    "max_velocity_ratio": float(np.max(np.abs(r.series["v"][m]) / env_limits.v_max)),
+                    "max_torque_ratio": float(np.max(np.abs(r.series["tau"][m]) / env_limits.tau_max)),
+                }
+            kept.append(entry)
         return {
             "preset": preset,
+            "top_task_kept": kept,
             "phase_duration_s": settings.phase_duration,
             "steady_window_s": settings.steady_window,
             "phases": phases,
@@ -330,8 +349,30 @@ class SwitchingExperiment(Experiment):
                     "| "
                     f"{lim['max_torque_ratio']:.4f} | {lim['retried_ticks']} | {lim['fallback_ticks']} |"
                 )
-            lines += ["", *self._gap_notes(s), ""]
+            lines += ["", *self._gap_notes(s), "", *self._kept_notes(s), ""]
         return "\n".join(lines)
+
+    def _kept_notes(self, s: dict[str, Any]) -> list[str]:
+        out = []
+        for e in s["top_task_kept"]:
+            out += [
+                f"Phase {e['phase']} `{e['hierarchy']}` keeps {e['task']} on top: how much the change (the "
+                "insertion of the elbow below it) disturbs it. A joint at its velocity or torque bound "
+                "explains a large peak: the bound is shared by every level, so once a lower task has "
+                "driven a joint there, the top task cannot use that joint either; without an active "
+                "bound the peak comes from the regularisation w_r of the fast-moving arm (and, for "
+                "GHC, the non-strict priorities during the transition).",
+                "",
+                "| run | error before [m] | peak in phase [m] | max v/v_max | max tau/tau_max |",
+                "|---|---|---|---|---|",
+            ]
+            for v in VARIANTS:
+                x = e[v]
+                out.append(
+                    f"| {VARIANT_LABEL[v]} | {x['error_before']:.2e} | {x['peak_error']:.2e} | "
+                    f"{x['max_velocity_ratio']:.3f} | {x['max_torque_ratio']:.3f} |"
+                )
+        return out
 
     def _gap_notes(self, s: dict[str, Any]) -> list[str]:
         gaps = s["gaps_above_threshold"]

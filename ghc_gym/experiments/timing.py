@@ -200,7 +200,10 @@ class TimingExperiment(Experiment):
         lines = [
             f"Solver {settings.solver}; mean +- standard deviation of the controller time per tick [ms] "
             "(Python + Pinocchio + QP solver, one core, OPENBLAS_NUM_THREADS=1), closed loop at 1 kHz, new "
-            "random targets every 0.5 s; tasks = posture + Cartesian.",
+            "random targets every 0.5 s; tasks = posture + Cartesian; median in brackets. Wall-clock "
+            "times on a shared 2-core machine: single ticks of several ms (scheduling, page faults) "
+            "inflate the standard deviations, and two runs differ by up to ~2x; the medians are the "
+            "robust figure. `benchmarks/controller.py` times more ticks per configuration.",
             "",
             "| preset | robot | tasks | GHC, eom | HQP, eom | GHC, all limits | HQP, all limits |",
             "|---|---|---|---|---|---|---|",
@@ -219,7 +222,9 @@ class TimingExperiment(Experiment):
                                 == (robot, n, limits, controller)
                             )
                             fail = f" ({t['failures']} failed)" if t["failures"] else ""
-                            cells.append(f"{t['mean_ms']:.3f} +- {t['std_ms']:.3f}{fail}")
+                            cells.append(
+                                f"{t['mean_ms']:.3f} +- {t['std_ms']:.3f} ({t['median_ms']:.3f}){fail}"
+                            )
                     lines.append(f"| {preset} | {robot} | {n} | " + " | ".join(cells) + " |")
         lines += ["", "Beside the paper (GHC, 5 tasks, equation of motion only; the paper's C++ means):", ""]
         lines += [
