@@ -172,7 +172,7 @@ class LemniscateExperiment(Experiment):
             f"6)\n{PRESET_LABEL[preset]}",
             fontsize=10,
         )
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper right", fontsize=8, markerscale=6)
         ax.grid(True, alpha=0.3)
         fig.tight_layout()
         paths.append(save(fig, out / f"lemniscate_{preset}_path.png"))
@@ -225,8 +225,8 @@ class LemniscateExperiment(Experiment):
             "lemniscate of period 2 pi s in the vertical plane x = 0.45 m (half-width 0.2 m, kp = 100, "
             "kd = 20). Errors over the second half of each phase (after the transition and the convergence).",
             "",
-            "| preset | max v/v_max | max tau/tau_max | max slack | ee RMS when on top [m] | ee max when on "
-            "top [m] |",
+            "| preset | max v/v_max | max tau/tau_max | max slack | ee RMS, ee on top [m] | "
+            "ee max, ee on top [m] |",
             "|---|---|---|---|---|---|",
         ]
         for preset, s in summaries.items():
