@@ -129,6 +129,10 @@ def reproduce(
 
     Raises:
         ValueError: unknown experiment names or ``workers < 1``.
+
+    Note:
+        The runs go to ``spawn``-ed processes, which import the caller's main module: call this
+        from under ``if __name__ == "__main__":`` in a script.
     """
     names = list(experiments or EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
