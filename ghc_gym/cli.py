@@ -99,10 +99,17 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
     overrides = {"solver": args.solver, "presets": tuple(dict.fromkeys(args.preset))}
     if args.phase is not None:
-        if not args.phase > 0:
-            raise SystemExit(f"--phase must be positive [s], got {args.phase}")
         overrides["phase_duration"] = args.phase
-    settings = Settings.make(quick=args.quick, **overrides)
+    try:
+        settings = Settings.make(quick=args.quick, **overrides)
+    except ValueError as exc:
+        raise SystemExit(f"ghc-gym reproduce: {exc}") from exc
+    try:
+        from ghc_gym.experiments.plotting import pyplot
+
+        pyplot()
+    except ImportError as exc:
+        raise SystemExit(str(exc)) from exc
     summary = reproduce(
         args.experiments, Path(args.out), settings, workers=args.jobs, show_progress=not args.no_progress
     )

@@ -100,7 +100,12 @@ def test_table1_gaps_above_5_percent_are_listed_and_explained(quick, preset):
         ]
         assert f"{g['relative_gap']:+.1%}" in row
         why = row.rstrip(" |").rsplit("|", 1)[1].strip()
-        assert why, row
+        assert why.split(":")[0] in {
+            "deleted",
+            "lowest task",
+            "GHC stops short of the minimum under the higher tasks (eq. 13)",
+            "another local minimum (path-dependent)",
+        }, row
         if g["role"] != "lower":
             continue
         # The explanation is measured: HQP's lower task rests at a minimum of its error under the
@@ -119,6 +124,10 @@ def test_fig5_jerk_of_slow_ghc_below_fast_ghc_and_hqp(quick, preset):
     jerk = experiment(summary, "switching", preset)["jerk_integral"]
     assert jerk["ghc_2s"] < jerk["ghc_0.005s"]
     assert jerk["ghc_2s"] < jerk["hqp"]
+    # Around the changes even the 5 ms GHC transition is smoother than HQP's instant switch.
+    near = experiment(summary, "switching", preset)["jerk_near_switches"]
+    assert near["ghc_2s"] < near["ghc_0.005s"] < near["hqp"]
+    assert all(0 < near[v] <= jerk[v] for v in near)
 
 
 @pytest.mark.parametrize("preset", PRESETS)
@@ -177,8 +186,9 @@ def test_fig8_velocities_and_torques_within_limits(quick, preset):
     data = load_csv(out / "data" / f"lemniscate_{preset}_ghc.csv")
     v = np.column_stack([data[f"v[j{j + 1}]"] for j in range(7)])
     tau = np.column_stack([data[f"tau[j{j + 1}]"] for j in range(7)])
-    assert np.max(np.abs(v) / limits.v_max) <= s["max_velocity_ratio"] + 1e-9
-    assert np.max(np.abs(tau) / limits.tau_max) <= s["max_torque_ratio"] + 1e-9
+    # Independently of the summary: the saved series against the preset's own limits.
+    assert np.max(np.abs(v) / limits.v_max) <= 1 + 1e-6
+    assert np.max(np.abs(tau) / limits.tau_max) <= 1 + 1e-6
     if preset == "paper":  # the low paper limits do bind: the check is not vacuous
         assert s["max_velocity_ratio"] > 0.99 or s["max_torque_ratio"] > 0.99
 
@@ -296,8 +306,14 @@ def test_cli_rejects_unknown_experiments_and_bad_arguments(tmp_path):
         main(["reproduce", "--solver", "nosuchsolver", "--out", str(tmp_path)])
     with pytest.raises(SystemExit, match="--jobs"):
         main(["reproduce", "--jobs", "0", "--out", str(tmp_path)])
-    with pytest.raises(SystemExit, match="--phase"):
-        main(["reproduce", "--phase", "-1", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="phase_duration must exceed 2.5 s"):
+        main(["reproduce", "--phase", "1.5", "--out", str(tmp_path)])
+    with pytest.raises(ValueError, match="presets must be"):
+        Settings.make(presets=("bogus",))
+    with pytest.raises(ValueError, match="timestep"):
+        Settings.make(timestep=0.0)
+    with pytest.raises(TypeError):
+        Settings.make(not_a_setting=1)
     with pytest.raises(ValueError, match="unknown experiments"):
         reproduce(["nonsense"], tmp_path, Settings.make(quick=True))
     with pytest.raises(ValueError, match="workers"):

@@ -83,8 +83,7 @@ class KukaForceEnv(GHCEnv):
         initial_hierarchy: str = "2>1>3",
         **kwargs: Any,
     ) -> None:
-        # Default preset "real": under the paper's 1.5 N m bound joint 2 saturates while the
-        # elbow and posture tasks act, and the force cannot be regulated (see the class docstring).
+        # Default preset "real" (see the class docstring): a force task is about contact under gravity.
         kwargs.setdefault("preset", "real")
         preset = kwargs["preset"]
         self.desired_force = float(DESIRED_FORCE.get(preset, 2.0) if desired_force is None else desired_force)

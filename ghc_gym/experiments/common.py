@@ -23,6 +23,8 @@ __all__ = [
 
 #: Limit presets every experiment runs under (see :mod:`ghc_gym.robots`).
 PRESETS = ("paper", "real")
+#: Longest eq. 15 transition of the experiments [s].
+MAX_TRANSITION = 2.0
 
 
 @dataclass(frozen=True)
@@ -36,8 +38,8 @@ class Settings:
         phase_duration: duration of each hierarchy phase of the section 6.1 schedule [s].
         steady_window: the steady-state value of a phase is the mean over its last this many
             seconds [s].
-        csv_rate: rows per second of simulated time kept in the CSV files [Hz] (the analyses use
-            every tick).
+        csv_rate: at most this many rows per second of simulated time in the CSV files [Hz] (the
+            analyses use every tick).
         timing_ticks: timed ticks per configuration of the section 7 timing, KUKA and iCub.
         presets: limit presets to run.
     """
@@ -48,8 +50,31 @@ class Settings:
     phase_duration: float = 10.0
     steady_window: float = 0.5
     csv_rate: float = 100.0
-    timing_ticks: tuple[int, int] = (1000, 150)
+    timing_ticks: tuple[int, int] = (1000, 300)
     presets: tuple[str, ...] = PRESETS
+
+    def __post_init__(self) -> None:
+        from ghc_gym.robots import PRESETS as KNOWN_PRESETS
+
+        for name in ("timestep", "steady_window", "csv_rate"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        # A phase must hold the 2 s transitions and then a steady-state window.
+        minimum = MAX_TRANSITION + self.steady_window
+        if not (np.isfinite(self.phase_duration) and self.phase_duration > minimum):
+            raise ValueError(
+                f"phase_duration must exceed {minimum:g} s (the {MAX_TRANSITION:g} s transitions plus the "
+                f"steady-state window), got {self.phase_duration!r}"
+            )
+        if len(self.timing_ticks) != 2 or any(int(n) < 2 for n in self.timing_ticks):
+            raise ValueError(f"timing_ticks must be two counts >= 2 (KUKA, iCub), got {self.timing_ticks!r}")
+        if not self.presets or any(p not in KNOWN_PRESETS for p in self.presets):
+            raise ValueError(
+                f"presets must be a non-empty subset of {sorted(KNOWN_PRESETS)}, got {self.presets!r}"
+            )
+        if not isinstance(self.solver, str) or not self.solver:
+            raise ValueError(f"solver must be a qpsolvers name, got {self.solver!r}")
 
     @classmethod
     def make(cls, quick: bool = False, **overrides: Any) -> Settings:
@@ -59,8 +84,8 @@ class Settings:
 
     @property
     def csv_every(self) -> int:
-        """Keep every this many ticks in the CSV files."""
-        return max(int(round(1.0 / (self.csv_rate * self.timestep))), 1)
+        """Keep every this many ticks in the CSV files (at most ``csv_rate`` rows per second)."""
+        return max(int(np.ceil(1.0 / (self.csv_rate * self.timestep) - 1e-9)), 1)
 
     def env_kwargs(self, preset: str) -> dict[str, Any]:
         """Keyword arguments shared by every env of the experiments."""

@@ -30,7 +30,7 @@ SCHEDULE = "2>1>3 => 1>2>3"
 SWITCH_TIME = 1.0
 TRANSITION = 2.0
 #: Desired force per preset [N]: what the preset's torque bounds let the arm hold while the elbow
-#: and posture tasks act (under the paper's 1.5 N m, joint 2 saturates above ~1 N).
+#: and posture tasks act (under the paper's 1.5 N m, 2 N still holds and 3 N saturates joint 2).
 DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
 #: The force error must stay below this share of the desired force from 1 s after the impact.
 FORCE_TOLERANCE = 0.05
@@ -39,6 +39,10 @@ SETTLE_AFTER = 1.0
 FORCE_TIMESTEP = 0.001
 #: The impact peak is the largest force within this time after the impact [s].
 PEAK_WINDOW = 0.2
+
+
+def _percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2%}"
 
 
 class ForceExperiment(Experiment):
@@ -81,7 +85,8 @@ class ForceExperiment(Experiment):
         def extras(e: KukaForceEnv) -> dict[str, Any]:
             p = e.sim.site_position(ee_site)
             return {
-                "force": e.measured_force,
+                # The force at the recorded state (env.measured_force is read before the tick).
+                "force": float(e.sim.contact_force("tool_tip")[2]),
                 "in_contact": float(e.tasks[0].in_contact),
                 "horizontal_error": float(np.linalg.norm(p[:2] - e.target_xy)),
                 "ee_z": p[2],
@@ -157,7 +162,9 @@ class ForceExperiment(Experiment):
         if summary.get("impact_time_s") is None:
             return [Check(claim, False, "no contact was made")]
         err = summary["max_error_after_settle"]
-        ok = err is not None and err < FORCE_TOLERANCE and summary["observed_after_settle_s"] >= 1.0
+        if err is None:
+            return [Check(claim, False, "the run ended less than 1 s after the impact")]
+        ok = err < FORCE_TOLERANCE and summary["observed_after_settle_s"] >= 1.0
         return [
             Check(
                 claim,
@@ -251,7 +258,7 @@ class ForceExperiment(Experiment):
                 f"| {preset} | {s['desired_force_n']:g} | {s['impact_time_s']:.3f} | "
                 f"{s['impact_peak_n']:.3g} | "
                 f"{s['impact_peak_ratio']:.2f} | {s['settle_time_s']:.3f} | "
-                f"{s['max_error_after_settle']:.2%} | "
+                f"{_percent(s['max_error_after_settle'])} | "
                 f"{s['steady_force_n']:.4g} | {s['final_horizontal_error_m']:.2e} | "
                 f"{s['final_elbow_error_m']:.3f} | "
                 f"{s['max_torque_ratio']:.3f} |"

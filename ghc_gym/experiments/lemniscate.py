@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ghc_gym.envs import KukaLemniscateEnv
+from ghc_gym.envs.lemniscate import lemniscate
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, schedule_command
 from ghc_gym.experiments.plotting import PRESET_LABEL, mark_phases, plot_errors, pyplot, save
@@ -59,7 +60,12 @@ class LemniscateExperiment(Experiment):
         ee_site = env.robot.ee_site
 
         def extras(e: KukaLemniscateEnv) -> dict[str, np.ndarray]:
-            return {"ee": e.sim.site_position(ee_site), "ee_target": e.tasks[0].target.copy()}
+            # The point of the path at the time of the recorded state (the task's target was set
+            # for the start of the tick, one tick earlier).
+            return {
+                "ee": e.sim.site_position(ee_site),
+                "ee_target": lemniscate(e.time, e.center, e.size, e.period)[0],
+            }
 
         try:
             rec = record(
@@ -81,6 +87,8 @@ class LemniscateExperiment(Experiment):
         finally:
             env.close()
         rec.columns.update({"ee": ["x", "y", "z"], "ee_target": ["x", "y", "z"]})
+        # The end-effector error against the path at the same time as the position.
+        rec.series["error"][:, 0] = np.linalg.norm(rec.series["ee"] - rec.series["ee_target"], axis=1)
         return rec
 
     def analyse(self, preset: str, runs: dict[str, Recording], settings: Settings) -> dict[str, Any]:

@@ -26,7 +26,7 @@ def pyplot() -> Any:
     """``matplotlib.pyplot`` with the Agg backend.
 
     Raises:
-        SystemExit: matplotlib is not installed (with the install command).
+        ImportError: matplotlib is not installed (the message gives the install command).
     """
     try:
         import matplotlib
@@ -34,7 +34,7 @@ def pyplot() -> Any:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover - depends on the install
-        raise SystemExit("the figures need matplotlib: pip install 'ghc-gym[plots]'") from exc
+        raise ImportError("the figures need matplotlib: pip install 'ghc-gym[plots]'") from exc
     return plt
 
 

@@ -287,8 +287,8 @@ def run_config(
 
     Returns:
         JSON-serialisable statistics: the settings, failures, divergence resets, wall time, target
-        distances, and, when some tick was timed, ``median_ms``, ``p90_ms``, ``p99_ms``, ``mean_ms``,
-        ``std_ms``, ``min_ms``, ``max_ms``, ``solver_time_median_ms``, ``active_limit_share``,
+        distances, and, when some tick was timed, ``median_ms``, ``p10_ms``, ``p90_ms``, ``p99_ms``,
+        ``mean_ms``, ``std_ms``, ``min_ms``, ``max_ms``, ``solver_time_median_ms``, ``active_limit_share``,
         ``active_limit_ticks_by_kind`` and ``phase_median_ms`` (the :data:`PHASES` and ``"rest"``).
 
     Raises:
@@ -400,6 +400,7 @@ def run_config(
         ms = c * 1e3
         result.update(
             median_ms=float(np.median(ms)),
+            p10_ms=float(np.percentile(ms, 10)),
             p90_ms=float(np.percentile(ms, 90)),
             p99_ms=float(np.percentile(ms, 99)),
             mean_ms=float(ms.mean()),

@@ -151,7 +151,7 @@ def record(
         progress(pending)
     names = list(env.task_names)
     columns = {
-        "alpha": [f"{a},{b}" for a in names for b in names],
+        "alpha": [f"{a}:{b}" for a in names for b in names],  # alpha[i:j], row i, column j
         "error": names,
         "tau": [f"j{j + 1}" for j in range(n)],
         "q": [f"j{j + 1}" for j in range(n)],

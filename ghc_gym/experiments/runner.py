@@ -33,6 +33,7 @@ from ghc_gym.experiments.force import ForceExperiment
 from ghc_gym.experiments.lemniscate import LemniscateExperiment
 from ghc_gym.experiments.machine import machine_info
 from ghc_gym.experiments.nonstrict import NonStrictExperiment
+from ghc_gym.experiments.plotting import pyplot
 from ghc_gym.experiments.progress import ProgressBar
 from ghc_gym.experiments.recording import Recording
 from ghc_gym.experiments.report import write_report
@@ -94,7 +95,11 @@ def _run_pool(
             _drain(progress_queue, bar)
             for future in done:
                 name, job = pending.pop(future)
-                results[(name, job)] = future.result()  # re-raises a worker's error here
+                try:
+                    results[(name, job)] = future.result()  # re-raises a worker's error here
+                except BaseException:
+                    pool.shutdown(wait=False, cancel_futures=True)  # do not run the queued jobs
+                    raise
                 bar.update(0, status=f"done: {job.key}")
         _drain(progress_queue, bar)
     return results
@@ -129,6 +134,7 @@ def reproduce(
 
     Raises:
         ValueError: unknown experiment names or ``workers < 1``.
+        ImportError: matplotlib is missing.
 
     Note:
         The runs go to ``spawn``-ed processes, which import the caller's main module: call this
@@ -141,6 +147,7 @@ def reproduce(
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
     names = [n for n in EXPERIMENTS if n in names]  # report order, no duplicates
+    pyplot()  # fail now, not after minutes of runs, when matplotlib is missing
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # inherited by the spawned workers
     out = Path(out)

@@ -143,9 +143,19 @@ class SwitchingExperiment(Experiment):
         env_limits = get_robot("kuka_lwr4").limits(preset)
         names = runs["hqp"].meta["task_names"]
         phases = []
+        seen: set[str] = set()
         for k, label in enumerate(schedule.labels):
             stop = (k + 1) * settings.phase_duration
             values = {v: steady_state(r, "error", stop, settings.steady_window) for v, r in runs.items()}
+            # Still decaying: the mean over the window's first tenth exceeds its last tenth by 10 %.
+            tenth = settings.steady_window / 10
+            decay = {
+                v: steady_state(r, "error", stop - settings.steady_window + tenth, tenth)
+                / np.maximum(steady_state(r, "error", stop, tenth), 1e-300)
+                for v, r in runs.items()
+            }
+            paper = PAPER_TABLE1.get(label, {}) if label not in seen else {}  # first occurrence only
+            seen.add(label)
             tops = top_tasks(label)
             deleted = deleted_tasks(label)
             tasks = []
@@ -157,6 +167,7 @@ class SwitchingExperiment(Experiment):
                         "ghc": ghc,
                         "ghc_2s": float(values["ghc_2s"][i]),
                         "hqp": hqp,
+                        "decaying": {v: bool(decay[v][i] > 1.1) for v in runs},
                         "relative_gap": (ghc - hqp) / hqp if hqp > 0 else float("nan"),
                         "role": "top" if i in tops else ("deleted" if i in deleted else "lower"),
                         "above": [names[j] for j in levels_above(label, i)],
@@ -165,8 +176,8 @@ class SwitchingExperiment(Experiment):
                             for j in range(len(names))
                             if j not in deleted and i in levels_above(label, j)
                         ],
-                        "paper_ghc": PAPER_TABLE1.get(label, {}).get("ghc", (None,) * 3)[i],
-                        "paper_hqp": PAPER_TABLE1.get(label, {}).get("hqp", (None,) * 3)[i],
+                        "paper_ghc": paper.get("ghc", (None,) * 3)[i],
+                        "paper_hqp": paper.get("hqp", (None,) * 3)[i],
                     }
                 )
             phases.append({"phase": k + 1, "hierarchy": label, "end_s": stop, "tasks": tasks})
@@ -220,12 +231,23 @@ class SwitchingExperiment(Experiment):
             t0, t1 = schedule.times[k], schedule.times[k] + settings.phase_duration
             entry = {"phase": k + 1, "hierarchy": schedule.labels[k], "task": names[top_k[0]]}
             for v, r in runs.items():
-                m = r.window(t0, t1)
+                m = np.flatnonzero(r.window(t0, t1))
+                k_peak = m[np.argmax(r.series["error"][m, top_k[0]])]
+                t_peak = r.t[k_peak]
+                # Bounds in the half second that led to the peak (and the tick after it).
+                lead = r.window(t_peak - 0.5, t_peak + 2 * settings.timestep)
                 entry[v] = {
-                    "peak_error": float(r.series["error"][m, top_k[0]].max()),
+                    "peak_error": float(r.series["error"][k_peak, top_k[0]]),
+                    "peak_time_s": float(t_peak),
                     "error_before": float(r.series["error"][r.window(t0 - 0.1, t0), top_k[0]].mean()),
-                    "max_velocity_ratio": float(np.max(np.abs(r.series["v"][m]) / env_limits.v_max)),
-                    "max_torque_ratio": float(np.max(np.abs(r.series["tau"][m]) / env_limits.tau_max)),
+                    "max_velocity_ratio": float(np.max(np.abs(r.series["v"][lead]) / env_limits.v_max)),
+                    "max_torque_ratio": float(np.max(np.abs(r.series["tau"][lead]) / env_limits.tau_max)),
+                    "joints_at_velocity_bound": [
+                        int(j + 1)
+                        for j in np.flatnonzero(
+                            np.max(np.abs(r.series["v"][lead]) / env_limits.v_max, axis=0) > 0.999
+                        )
+                    ],
                 }
             kept.append(entry)
         return {
@@ -242,9 +264,10 @@ class SwitchingExperiment(Experiment):
         }
 
     def checks(self, preset: str, summary: dict[str, Any]) -> list[Check]:
-        """Top-task errors below 1e-4; jerk of GHC 2 s below GHC 0.005 s and HQP."""
+        """Top-task errors below 1e-4; the jerk orderings of Fig. 5."""
         top = summary["top_task_max_error"]
         jerk = summary["jerk_integral"]
+        near = summary["jerk_near_switches"]
         return [
             Check(
                 f"[{preset}] Table 1: every phase's top task has a steady-state error < "
@@ -261,6 +284,14 @@ class SwitchingExperiment(Experiment):
                 f"GHC 2 s {jerk['ghc_2s']:.4g}, GHC 0.005 s {jerk['ghc_0.005s']:.4g}, HQP {jerk['hqp']:.4g} "
                 "rad/s^2",
                 "GHC slow < GHC fast < HQP",
+            ),
+            Check(
+                f"[{preset}] Fig. 5, around the hierarchy changes (0.5 s before to 3 s after): GHC with "
+                "0.005 s transitions below HQP",
+                near["ghc_0.005s"] < near["hqp"],
+                f"GHC 0.005 s {near['ghc_0.005s']:.4g}, HQP {near['hqp']:.4g} rad/s^2 (whole run: "
+                f"{jerk['ghc_0.005s']:.4g} and {jerk['hqp']:.4g})",
+                "GHC fast < HQP",
             ),
         ]
 
@@ -312,8 +343,14 @@ class SwitchingExperiment(Experiment):
             f"Schedule `{PAPER_SCHEDULE}`, {settings.phase_duration:g} s phases, static paper-like targets, "
             f"joint velocity and torque limits on. Steady state = mean error over the last "
             f"{settings.steady_window:g} s of a phase. GHC = the run with 0.005 s transitions (the 2 s run "
-            "in its own column); gap = (GHC - HQP) / HQP. Task 1: end effector [m], 2: elbow [m], "
-            "3: posture [rad]. Roles: **top** = no active task above it, *del.* = deleted.",
+            "in its own column); gap = (GHC - HQP) / HQP, not given for the top task (both are at "
+            "their targets to within what the phase length allows). A value marked ' (dec.)' is still "
+            "decaying over the window (its first tenth exceeds its last by more than 10 %): for the "
+            "top tasks with kp = 30 s^-2, kd = 20 s^-1 the slow pole is at -1.6 s^-1, so their values "
+            "are set by the phase length (a longer phase gives smaller ones, down to the ~1e-7 floor of "
+            "the regularisation, `benchmarks/steady_state.py`). Task 1: end effector [m], 2: elbow [m], "
+            "3: posture [rad]. Roles: **top** = no active task above it, *del.* = deleted. The paper's "
+            "values are given at the first occurrence of a hierarchy.",
             "",
         ]
         for preset, s in summaries.items():
@@ -327,10 +364,12 @@ class SwitchingExperiment(Experiment):
                     role = {"top": "**top**", "deleted": "*del.*", "lower": "lower"}[t["role"]]
                     paper_g = "" if t["paper_ghc"] is None else f"{t['paper_ghc']:.2g}"
                     paper_h = "" if t["paper_hqp"] is None else f"{t['paper_hqp']:.2g}"
+                    dec = {v: " (dec.)" if flag else "" for v, flag in t["decaying"].items()}
+                    gap = "" if t["role"] == "top" else f"{t['relative_gap']:+.1%}"
                     lines.append(
-                        f"| {p['phase']} | {p['hierarchy']} | {i + 1} | {role} | {t['ghc']:.2e} | "
-                        f"{t['ghc_2s']:.2e} | {t['hqp']:.2e} | {t['relative_gap']:+.1%} | {paper_g} | "
-                        f"{paper_h} |"
+                        f"| {p['phase']} | {p['hierarchy']} | {i + 1} | {role} | "
+                        f"{t['ghc']:.2e}{dec['ghc_0.005s']} | {t['ghc_2s']:.2e}{dec['ghc_2s']} | "
+                        f"{t['hqp']:.2e}{dec['hqp']} | {gap} | {paper_g} | {paper_h} |"
                     )
             jerk = s["jerk_integral"]
             near = s["jerk_near_switches"]

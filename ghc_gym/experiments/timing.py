@@ -26,7 +26,7 @@ __all__ = ["TimingExperiment"]
 CONTROLLERS = ("ghc", "hqp")
 LIMIT_CASES = ("eom", "all")
 WARMUP = 20
-HOLD = 500  # ticks between target changes (0.5 s)
+HOLD = 100  # ticks between target changes (0.1 s)
 LIMIT_LABEL = {"eom": "equation of motion only", "all": "all limits"}
 
 
@@ -95,6 +95,8 @@ class TimingExperiment(Experiment):
                         "mean_ms": r.get("mean_ms", float("nan")),
                         "std_ms": r.get("std_ms", float("nan")),
                         "median_ms": r.get("median_ms", float("nan")),
+                        "p10_ms": r.get("p10_ms", float("nan")),
+                        "p90_ms": r.get("p90_ms", float("nan")),
                         "timed_ticks": r["timed_ticks"],
                         "failures": r["failures"],
                         "active_limit_share": r.get("active_limit_share", float("nan")),
@@ -167,10 +169,12 @@ class TimingExperiment(Experiment):
                 ]
                 rows.sort(key=lambda t: t["n_tasks"])
                 x = np.array([t["n_tasks"] for t in rows]) + (k - 1.5) * 0.06
+                med = np.array([t["median_ms"] for t in rows])
+                spread = [med - [t["p10_ms"] for t in rows], np.array([t["p90_ms"] for t in rows]) - med]
                 ax.errorbar(
                     x,
-                    [t["mean_ms"] for t in rows],
-                    yerr=[t["std_ms"] for t in rows],
+                    med,
+                    yerr=spread,
                     fmt="o-" if limits == "eom" else "s--",
                     color="C0" if controller == "ghc" else "C3",
                     capsize=3,
@@ -178,7 +182,7 @@ class TimingExperiment(Experiment):
                     label=f"{controller.upper()}, {LIMIT_LABEL[limits]}",
                 )
             ref = PAPER[robot]
-            ax.plot(ref["n_tasks"], ref["mean_ms"], "k*", ms=12, label="paper, GHC in C++ (mean)")
+            ax.plot(ref["n_tasks"], ref["mean_ms"], "k*", ms=12, label="paper, GHC in C++ (mean, 5 tasks)")
             ax.set_yscale("log")
             ax.set_xlabel("number of tasks (posture + Cartesian)")
             ax.set_ylabel("controller time per tick [ms]")
@@ -188,7 +192,7 @@ class TimingExperiment(Experiment):
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7, loc="upper left")
         fig.suptitle(
-            f"Mean and standard deviation of the time per tick on random problems (Fig. 12), solver "
+            f"Time per tick on random problems (Fig. 12): median and 10-90 % range, solver "
             f"{settings.solver}\n{PRESET_LABEL[preset]} (the iCub: its URDF limits, gravity)",
             fontsize=10,
         )
@@ -200,8 +204,10 @@ class TimingExperiment(Experiment):
         lines = [
             f"Solver {settings.solver}; mean +- standard deviation of the controller time per tick [ms] "
             "(Python + Pinocchio + QP solver, one core, OPENBLAS_NUM_THREADS=1), closed loop at 1 kHz, new "
-            "random targets every 0.5 s; tasks = posture + Cartesian; median in brackets. Wall-clock "
-            "times on a shared 2-core machine: single ticks of several ms (scheduling, page faults) "
+            "random targets every 0.1 s; tasks = posture + Cartesian; median in brackets (the figure "
+            "shows medians and 10-90 % ranges; the paper's Fig. 12, means and standard deviations). "
+            "Wall-clock times on a shared 2-core machine: single ticks of several ms (scheduling, page "
+            "faults) "
             "inflate the standard deviations, and two runs differ by up to ~2x; the medians are the "
             "robust figure. `benchmarks/controller.py` times more ticks per configuration.",
             "",
