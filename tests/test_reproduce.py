@@ -131,6 +131,17 @@ def test_fig5_jerk_of_slow_ghc_below_fast_ghc_and_hqp(quick, preset):
 
 
 @pytest.mark.parametrize("preset", PRESETS)
+def test_jerk_spikes_away_from_the_changes_are_rank_flips_of_the_projectors(quick, preset):
+    _, summary = quick
+    s = experiment(summary, "switching", preset)
+    for variant, spikes in s["jerk_spikes_away_from_switches"].items():
+        # What the report says of them: each coincides with a jump of the projectors recomputed
+        # from the recorded states, and together they are a small part of the run's jerk.
+        assert spikes["rank_flips"] == min(spikes["ticks"], 20), variant
+        assert spikes["jerk"] < 0.5 * s["jerk_integral"][variant], variant
+
+
+@pytest.mark.parametrize("preset", PRESETS)
 def test_switching_runs_respect_limits_without_fallback(quick, preset):
     _, summary = quick
     for variant, lim in experiment(summary, "switching", preset)["limits"].items():

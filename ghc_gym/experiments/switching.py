@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ghc_gym.controller import RobotModel, parse_hierarchy
+from ghc_gym.controller.projector import generalized_projectors
 from ghc_gym.envs import KukaPrioritySwitchEnv
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, jerk_integral, schedule_command, steady_state
@@ -43,6 +44,8 @@ PAPER_TABLE1 = {
 }
 #: A lower-task gap between GHC and HQP above this is explained in the report.
 GAP_THRESHOLD = 0.05
+#: A single tick whose summed |delta qdd| exceeds this [rad/s^2] is a spike (the median is ~2e-4).
+SPIKE = 1.0
 #: Largest steady-state error of a phase's top task [m or rad] accepted (the paper reaches ~1e-6).
 TOP_TASK_TOLERANCE = 1e-4
 
@@ -92,6 +95,27 @@ def free_gradient(
         n = n - np.linalg.pinv(stacked) @ stacked
     grad = jac.T @ err
     return float(np.linalg.norm(n @ grad) / max(np.linalg.norm(grad), 1e-300))
+
+
+def _projector_jump(model: RobotModel, rec: Recording, k: int) -> float:
+    """Largest change of the projectors (Algorithm 2) between the two states before tick ``k``.
+
+    The torque of tick ``k`` was computed at the state recorded after tick ``k - 1``; its
+    projectors are compared with those of the tick before, at the priorities of each.
+    """
+    if k < 2:
+        return 0.0
+    names = rec.meta["task_names"]
+    nt = len(names)
+    out = []
+    for j in (k - 2, k - 1):
+        q = rec.series["q"][j]
+        state = model.compute(q, np.zeros(q.size))
+        rows = [np.eye(q.size) if n == "posture" else state.frame(n).jacobian[:3] for n in names]
+        dims = tuple(x.shape[0] for x in rows)
+        alpha = rec.series["alpha"][j + 1].reshape(nt, nt)
+        out.append(generalized_projectors(np.vstack(rows), alpha, dims))
+    return float(np.abs(out[1] - out[0]).max())
 
 
 class SwitchingExperiment(Experiment):
@@ -181,16 +205,29 @@ class SwitchingExperiment(Experiment):
                     }
                 )
             phases.append({"phase": k + 1, "hierarchy": label, "end_s": stop, "tasks": tasks})
+        model = get_robot("kuka_lwr4").robot_model(preset)
         jerk = {v: float(jerk_integral(r.series["qacc"])[-1]) for v, r in runs.items()}
         # Jerk gathered around the hierarchy changes (0.5 s before to 3 s after each), and elsewhere.
         near = {}
+        spikes = {}
         for v, r in runs.items():
             cum = jerk_integral(r.series["qacc"])
             total = 0.0
+            around = r.window(0.0, 3.0)  # the start from rest, like a change
             for t0 in schedule.times[1:]:
                 m = r.window(t0 - 0.5, t0 + 3.0)
                 total += float(cum[m][-1] - cum[m][0])
+                around |= m
             near[v] = total
+            # Away from the changes: single-tick jumps of the accelerations above SPIKE [rad/s^2].
+            steps = np.diff(cum, prepend=0.0)
+            off = ~around & (steps > SPIKE)
+            spikes[v] = {
+                "ticks": int(off.sum()),
+                "jerk": float(steps[off].sum()),
+                "times_s": [round(float(x), 4) for x in r.t[off][:20]],
+                "rank_flips": sum(_projector_jump(model, r, int(k)) > 0.1 for k in np.flatnonzero(off)[:20]),
+            }
         limits = {
             v: {
                 "max_velocity_ratio": float(np.max(np.abs(r.series["v"]) / env_limits.v_max)),
@@ -211,7 +248,6 @@ class SwitchingExperiment(Experiment):
             for t in p["tasks"]
             if t["role"] != "top" and abs(t["relative_gap"]) > GAP_THRESHOLD
         ]
-        model = get_robot("kuka_lwr4").robot_model(preset)
         for g in gaps:
             if g["role"] != "lower":
                 continue
@@ -260,6 +296,7 @@ class SwitchingExperiment(Experiment):
             "gaps_above_threshold": gaps,
             "jerk_integral": jerk,
             "jerk_near_switches": near,
+            "jerk_spikes_away_from_switches": spikes,
             "limits": limits,
         }
 
@@ -373,22 +410,40 @@ class SwitchingExperiment(Experiment):
                     )
             jerk = s["jerk_integral"]
             near = s["jerk_near_switches"]
+            spk = s["jerk_spikes_away_from_switches"]
             lines += [
                 "",
                 "Joint-jerk integral at the end of the run (Fig. 5) [rad/s^2], and the part gathered from "
                 "0.5 s before to 3 s after each hierarchy change:",
                 "",
-                "| run | total | near changes | max v / v_max | max tau / tau_max | QP retries | fallbacks |",
-                "|---|---|---|---|---|---|---|",
+                "| run | total | near changes | spikes away from the changes | max v / v_max | "
+                "max tau / tau_max | QP retries | fallbacks |",
+                "|---|---|---|---|---|---|---|---|",
             ]
             for v in VARIANTS:
                 lim = s["limits"][v]
                 lines.append(
-                    f"| {VARIANT_LABEL[v]} | {jerk[v]:.4g} | {near[v]:.4g} | {lim['max_velocity_ratio']:.4f} "
-                    "| "
+                    f"| {VARIANT_LABEL[v]} | {jerk[v]:.4g} | {near[v]:.4g} | "
+                    f"{spk[v]['ticks']} ticks ({spk[v]['rank_flips']} rank flips), {spk[v]['jerk']:.4g} | "
+                    f"{lim['max_velocity_ratio']:.4f} | "
                     f"{lim['max_torque_ratio']:.4f} | {lim['retried_ticks']} | {lim['fallback_ticks']} |"
                 )
-            lines += ["", *self._gap_notes(s), "", *self._kept_notes(s), ""]
+            lines += [
+                "",
+                f"Spikes: single ticks whose summed |delta q''| exceeds {SPIKE:g} rad/s^2 (the median tick: "
+                "~2e-4) away from the changes and the start; *rank flips* = those at which the projectors "
+                "of Algorithm 2, recomputed from the recorded states, jump by more than 0.1 between the "
+                "two states before the spike. They come from the rank decisions of Algorithm 1: when "
+                "the remainder of a nearly dependent task row crosses the threshold eps = 1e-6 (here the "
+                "elbow, which moves on a sphere around joint 2, stacked with the end effector), a basis "
+                "direction enters or leaves the projectors at once and the torques jump for a tick; HQP "
+                "builds its null spaces from the same basis.",
+                "",
+                *self._gap_notes(s),
+                "",
+                *self._kept_notes(s),
+                "",
+            ]
         return "\n".join(lines)
 
     def _kept_notes(self, s: dict[str, Any]) -> list[str]:
