@@ -331,6 +331,9 @@ class GHCEnv(gym.Env, EzPickle):
             tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / self.sim.limits.tau_max)))
             self.sim.step(tau)
             self._after_tick()
+        # Targets and measurements at the time of the state returned (the last tick set them for
+        # its own start): observation, reward and info all describe the same instant.
+        self._before_tick()
         obs = self._observation()
         reward, terms = self._reward()
         terminated, reason = self._unsafe()

@@ -85,8 +85,7 @@ class ForceExperiment(Experiment):
         def extras(e: KukaForceEnv) -> dict[str, Any]:
             p = e.sim.site_position(ee_site)
             return {
-                # The force at the recorded state (env.measured_force is read before the tick).
-                "force": float(e.sim.contact_force("tool_tip")[2]),
+                "force": e.measured_force,  # at the recorded state
                 "in_contact": float(e.tasks[0].in_contact),
                 "horizontal_error": float(np.linalg.norm(p[:2] - e.target_xy)),
                 "ee_z": p[2],

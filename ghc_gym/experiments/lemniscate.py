@@ -60,8 +60,7 @@ class LemniscateExperiment(Experiment):
         ee_site = env.robot.ee_site
 
         def extras(e: KukaLemniscateEnv) -> dict[str, np.ndarray]:
-            # The point of the path at the time of the recorded state (the task's target was set
-            # for the start of the tick, one tick earlier).
+            # The point of the path at the time of the recorded state.
             return {
                 "ee": e.sim.site_position(ee_site),
                 "ee_target": lemniscate(e.time, e.center, e.size, e.period)[0],
@@ -87,7 +86,7 @@ class LemniscateExperiment(Experiment):
         finally:
             env.close()
         rec.columns.update({"ee": ["x", "y", "z"], "ee_target": ["x", "y", "z"]})
-        # The end-effector error against the path at the same time as the position.
+        # The end-effector error against the path at the time of the position (as the env's own).
         rec.series["error"][:, 0] = np.linalg.norm(rec.series["ee"] - rec.series["ee_target"], axis=1)
         return rec
 

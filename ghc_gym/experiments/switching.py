@@ -424,7 +424,8 @@ class SwitchingExperiment(Experiment):
                 lim = s["limits"][v]
                 lines.append(
                     f"| {VARIANT_LABEL[v]} | {jerk[v]:.4g} | {near[v]:.4g} | "
-                    f"{spk[v]['ticks']} ticks ({spk[v]['rank_flips']} rank flips), {spk[v]['jerk']:.4g} | "
+                    f"{spk[v]['ticks']} ticks, {spk[v]['jerk']:.4g} "
+                    f"(rank flips: {spk[v]['rank_flips']} of the first {min(spk[v]['ticks'], 20)}) | "
                     f"{lim['max_velocity_ratio']:.4f} | "
                     f"{lim['max_torque_ratio']:.4f} | {lim['retried_ticks']} | {lim['fallback_ticks']} |"
                 )
