@@ -434,11 +434,14 @@ class SwitchingExperiment(Experiment):
                 f"Spikes: single ticks whose summed |delta q''| exceeds {SPIKE:g} rad/s^2 (the median tick: "
                 "~2e-4) away from the changes and the start; *rank flips* = those at which the projectors "
                 "of Algorithm 2, recomputed from the recorded states, jump by more than 0.1 between the "
-                "two states before the spike. They come from the rank decisions of Algorithm 1: when "
-                "the remainder of a nearly dependent task row crosses the threshold eps = 1e-6 (here the "
-                "elbow, which moves on a sphere around joint 2, stacked with the end effector), a basis "
-                "direction enters or leaves the projectors at once and the torques jump for a tick; HQP "
-                "builds its null spaces from the same basis.",
+                "two states before the spike. They come from the rank decisions of Algorithm 1. A middle "
+                "task that cannot reach its target comes to rest where its error is orthogonal to every "
+                "motion the higher tasks leave it; for the elbow, which moves in the two tangential "
+                "directions of a sphere around joint 2, that means the stacked end-effector + elbow "
+                "Jacobian loses a rank there. Its smallest singular value falls towards 0 as the elbow "
+                "converges and crosses the threshold eps = 1e-6: a basis direction then enters or leaves "
+                "the projectors at once and the torques jump for a tick. HQP builds its null spaces "
+                "from the same basis.",
                 "",
                 *self._gap_notes(s),
                 "",
