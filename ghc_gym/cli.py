@@ -66,25 +66,23 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _plot(history: np.ndarray, schedule, path: str) -> None:
-    try:
-        import matplotlib
+    from pathlib import Path
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    from ghc_gym.experiments.plotting import mark_phases, pyplot, save
+
+    try:
+        plt = pyplot()
     except ImportError as exc:  # pragma: no cover - depends on the install
-        raise SystemExit("--plot needs matplotlib: pip install 'ghc-gym[plots]'") from exc
+        raise SystemExit(str(exc)) from exc
     fig, ax = plt.subplots(figsize=(9, 4))
     for col, label in zip(range(1, 4), ["end effector [m]", "elbow [m]", "posture [rad]"], strict=True):
         ax.semilogy(history[:, 0], np.maximum(history[:, col], 1e-12), label=label)
-    for t, lab in zip(schedule.times, schedule.labels, strict=True):
-        ax.axvline(t, color="grey", lw=0.8, ls="--")
-        ax.text(t + 0.05, 1.5, lab, fontsize=8, va="bottom")
+    mark_phases(ax, schedule, end=float(history[-1, 0]))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("task error norm")
-    ax.set_title("ghc_gym demo: task errors under a changing hierarchy")
+    ax.set_title("ghc_gym demo: task errors under a changing hierarchy", pad=18)
     ax.legend(loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save(fig, Path(path))
 
 
 def _reproduce(args: argparse.Namespace) -> int:

@@ -184,10 +184,14 @@ def test_qp_failure_applies_documented_safe_torque(monkeypatch):
 @pytest.mark.parametrize("controller", ["hqp", "weighted"])
 def test_baseline_controllers_take_the_same_actions(controller):
     env = make("ghc_gym/KukaPrioritySwitch-v0", controller=controller, targets="paper")
-    env.reset(seed=0)
-    for _ in range(5):
+    _, info0 = env.reset(seed=0)
+    for _ in range(25):
         obs, reward, term, trunc, info = env.step(env.unwrapped.encode_action("2>1>3"))
     assert np.all(np.isfinite(obs)) and info["solver_status"] == "optimal" and not info["fallback"]
+    np.testing.assert_array_equal(info["alpha"], parse_hierarchy("2>1>3", 3))
+    # The elbow, now on top, converges: over 0.5 s from rest the PD's slow pole (-1.6 1/s) leaves
+    # at most ~e^-0.8 = 0.45 of a free error, a lagging start more; below 0.7 means it is tracked.
+    assert info["task_errors"]["elbow"] < 0.7 * info0["task_errors"]["elbow"]
 
 
 def test_hierarchy_actions_wrapper_is_discrete_and_switches():
@@ -266,10 +270,13 @@ def test_readme_env_table_matches_registry():
 def test_pickle_round_trip(env_id):
     import pickle
 
-    env = make(env_id, preset="real", control_substeps=10).unwrapped
+    # A non-default argument of the base class and one of each env's own.
+    env = make(env_id, preset="real", control_substeps=10, initial_hierarchy="3>2>1").unwrapped
     clone = pickle.loads(pickle.dumps(env))
     assert clone.control_substeps == 10 and clone.preset == "real"
+    assert clone.initial_hierarchy == "3>2>1"
     np.testing.assert_array_equal(clone.reset(seed=5)[0], env.reset(seed=5)[0])
+    np.testing.assert_array_equal(clone.alpha, parse_hierarchy("3>2>1", 3))
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

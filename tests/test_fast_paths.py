@@ -31,7 +31,7 @@ from ghc_gym.controller import (
     parse_hierarchy,
     validate_alpha,
 )
-from ghc_gym.controller.base import _ACTIVE_TOL, _Tick
+from ghc_gym.controller.base import _ACTIVE_TOL
 from ghc_gym.controller.limits import VelocityBounds
 from ghc_gym.controller.qp import QPSolver, solve, solve_generic
 from ghc_gym.robots import ROBOTS, get_robot
@@ -200,16 +200,7 @@ def reference_ghc(ctrl, tick):
 
 # ---------------------------------------------------------------------- helpers
 def make_tick(ctrl, q, v, alpha, contact=None):
-    state = ctrl.model.compute(q, v)
-    terms = [t.terms(state, ctrl.dt) for t in ctrl.tasks]
-    n = ctrl.model.nv
-    if ctrl.limits is not None:
-        bounds = next_velocity_bounds(ctrl.limits, q, v)
-    else:
-        inf = np.full(n, np.inf)
-        no = np.zeros(n, dtype=bool)
-        bounds = VelocityBounds(-inf, inf, no, no)
-    return _Tick(state, terms, alpha, np.zeros(n) if contact is None else contact, bounds)
+    return ctrl._build_tick(q, v, alpha, np.zeros(ctrl.model.nv) if contact is None else contact)
 
 
 def random_state(rng, ctrl, q_scale=0.95, v_scale=0.9):

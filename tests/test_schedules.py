@@ -75,4 +75,5 @@ def test_paper_schedule_top_task_converges_in_every_phase(record_property):
     assert truncated  # the registered episode holds the whole schedule
     record_property("top_task_error_at_phase_ends", ends)
     print("top-task error at the end of each phase:", {k: f"{v:.1e}" for k, v in ends.items()})
-    assert all(e < 1e-3 for e in ends.values()), ends
+    # The README quotes these (1.8e-8 to 3.5e-7); kp = 30, kd = 20 over 10 s leave them below 1e-5.
+    assert all(e < 1e-5 for e in ends.values()), ends

@@ -263,6 +263,7 @@ class Controller(ABC):
         self._templates: dict[tuple, tuple] = {}
         self._thresholds: tuple | None = None
         self._valid_alpha = b""
+        self._retried = 0  # QPs of the current tick solved only by a second attempt
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -321,27 +322,9 @@ class Controller(ABC):
         if alpha.shape != (self.n_tasks, self.n_tasks) or alpha.tobytes() != self._valid_alpha:
             alpha = validate_alpha(alpha, self.n_tasks)
             self._valid_alpha = alpha.tobytes()  # the same matrix again needs no checks
-        state = self.model.compute(q, v)
-        t_dyn = time.perf_counter()
-        n = self.model.nv
-        terms = [task.terms(state, self.dt) for task in self.tasks]
-        if [term.jacobian.shape for term in terms] != self._jacobian_shapes:
-            for task, term in zip(self.tasks, terms, strict=True):
-                if term.jacobian.shape != (task.dim, n):
-                    raise ValueError(f"task {task.name!r} returned a Jacobian of shape {term.jacobian.shape}")
-        if contact_jacobian is None and contact_wrench is None:
-            contact_torque = _no_contact(n)
-        else:
-            contact_torque = self._contact_torque(contact_jacobian, contact_wrench)
-        if self.limits is not None:
-            bounds = next_velocity_bounds(self.limits, q, v)
-        else:
-            inf = np.full(n, np.inf)
-            no = np.zeros(n, dtype=bool)
-            bounds = VelocityBounds(-inf, inf, no, no)
-        tick = _Tick(state, terms, alpha, contact_torque, bounds)
-        tick.times["dynamics"] = t_dyn - start
-        tick.times["tasks"] = time.perf_counter() - t_dyn
+        contact_torque = self._contact_torque(contact_jacobian, contact_wrench)
+        tick = self._build_tick(q, v, alpha, contact_torque, start)
+        state, terms = tick.state, tick.terms
         self._retried = 0
         qdd, qdd_task, slack, n_qp, solve_time, extra = self._solve(tick)
         M = state.mass_matrix
@@ -403,6 +386,44 @@ class Controller(ABC):
         """Return qdd, qdd_task, slack [rad/s], number of QPs, solve time and extra diagnostics."""
 
     # ------------------------------------------------------------------ helpers
+    def _build_tick(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        alpha: np.ndarray,
+        contact_torque: np.ndarray,
+        start: float | None = None,
+    ) -> _Tick:
+        """Dynamics, task terms and velocity bounds of one tick (inputs already validated).
+
+        Args:
+            q: ``(n,)`` joint positions [rad].
+            v: ``(n,)`` joint velocities [rad/s].
+            alpha: ``(nt, nt)`` valid priority matrix.
+            contact_torque: ``(n,)`` ``J_c^T w``.
+            start: ``time.perf_counter()`` at the start of the tick (the dynamics phase time
+                counts from it); now by default.
+        """
+        start = time.perf_counter() if start is None else start
+        state = self.model.compute(q, v)
+        t_dyn = time.perf_counter()
+        n = self.model.nv
+        terms = [task.terms(state, self.dt) for task in self.tasks]
+        if [term.jacobian.shape for term in terms] != self._jacobian_shapes:
+            for task, term in zip(self.tasks, terms, strict=True):
+                if term.jacobian.shape != (task.dim, n):
+                    raise ValueError(f"task {task.name!r} returned a Jacobian of shape {term.jacobian.shape}")
+        if self.limits is not None:
+            bounds = next_velocity_bounds(self.limits, q, v)
+        else:
+            inf = np.full(n, np.inf)
+            no = np.zeros(n, dtype=bool)
+            bounds = VelocityBounds(-inf, inf, no, no)
+        tick = _Tick(state, terms, alpha, contact_torque, bounds)
+        tick.times["dynamics"] = t_dyn - start
+        tick.times["tasks"] = time.perf_counter() - t_dyn
+        return tick
+
     def _contact_torque(self, jac: np.ndarray | None, wrench: np.ndarray | None) -> np.ndarray:
         n = self.model.nv
         if jac is None and wrench is None:
@@ -631,10 +652,6 @@ class Controller(ABC):
         if result.status != "optimal":
             self._retried += 1
         return result
-
-    def _task_target(self, term: TaskTerms) -> np.ndarray:
-        """Right-hand side ``xdd^d - Jdot v`` of a task's least-squares term."""
-        return term.desired_acceleration - term.drift
 
     def _active_limits(self, tick: _Tick, qdd: np.ndarray, tau: np.ndarray) -> tuple[str, ...]:
         limits = self.limits

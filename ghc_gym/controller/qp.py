@@ -229,7 +229,32 @@ class _Direct:
         raise NotImplementedError
 
     def run(self, problem: QuadraticProblem, level: int) -> tuple[np.ndarray, float]:
-        """Return the solution and the solver's wall time, or raise :class:`QPSolveError`."""
+        """Return the solution and the solver's wall time, or raise :class:`QPSolveError`.
+
+        A backend exception or a failed status drops the workspace (the next call sets up anew).
+        """
+        start = time.perf_counter()
+        try:
+            x, solved, x_reported, extras = self._solve(problem, _dims(problem))
+        except Exception as exc:  # noqa: BLE001 - any backend failure becomes a typed error
+            self._workspace = self._dims = None
+            raise QPSolveError(
+                f"solver {self.name!r} raised {type(exc).__name__}: {exc}", problem, None, self.name, level
+            ) from exc
+        elapsed = time.perf_counter() - start
+        x = np.array(x, dtype=float)  # the backend's buffer is reused
+        if not solved:
+            self._workspace = self._dims = None
+            sol = _failed_solution(problem, x if x_reported else None, extras)
+            raise QPSolveError(f"solver {self.name!r} found no solution", problem, sol, self.name, level)
+        return x, elapsed
+
+    def _solve(self, problem: QuadraticProblem, dims: tuple) -> tuple[Any, bool, bool, dict]:
+        """Set up or update the workspace and solve.
+
+        Returns:
+            ``(x, solved, report x on failure, extras of the failed solution)``.
+        """
         raise NotImplementedError
 
 
@@ -263,8 +288,7 @@ class _Piqp(_Direct):
             setattr(workspace.settings, key, value)
         return workspace
 
-    def run(self, problem: QuadraticProblem, level: int) -> tuple[np.ndarray, float]:
-        start = time.perf_counter()
+    def _solve(self, problem: QuadraticProblem, dims: tuple) -> tuple[Any, bool, bool, dict]:
         data = {  # piqp converts to its (Fortran) order itself
             "P": problem.P,
             "c": problem.q,
@@ -275,35 +299,22 @@ class _Piqp(_Direct):
             "x_l": problem.lb,
             "x_u": problem.ub,
         }
-        dims = _dims(problem)
         workspace = self._workspace
-        try:
-            if workspace is None or dims != self._dims:
-                self._workspace = self._dims = None
-                workspace = self._new()
-                workspace.setup(**data)
-                self._workspace, self._dims = workspace, dims
-            else:
-                # Read-only bounds that the workspace already holds (the controllers' templates)
-                # need not be copied again.
-                for key, value in (("x_l", problem.lb), ("x_u", problem.ub)):
-                    if value is not None and value is self._bounds.get(key) and not value.flags.writeable:
-                        data[key] = None
-                workspace.update(**data)
-            self._bounds = {"x_l": problem.lb, "x_u": problem.ub}
-            status = workspace.solve()
-        except Exception as exc:  # noqa: BLE001 - any backend failure becomes a typed error
+        if workspace is None or dims != self._dims:
             self._workspace = self._dims = None
-            raise QPSolveError(
-                f"solver 'piqp' raised {type(exc).__name__}: {exc}", problem, None, "piqp", level
-            ) from exc
-        elapsed = time.perf_counter() - start
-        x = np.array(workspace.result.x, dtype=float)  # the workspace's buffer is reused
-        if status != piqp.PIQP_SOLVED:
-            self._workspace = self._dims = None
-            sol = _failed_solution(problem, x, {"info": workspace.result.info})
-            raise QPSolveError("solver 'piqp' found no solution", problem, sol, "piqp", level)
-        return x, elapsed
+            workspace = self._new()
+            workspace.setup(**data)
+            self._workspace, self._dims = workspace, dims
+        else:
+            # Read-only bounds that the workspace already holds (the controllers' templates)
+            # need not be copied again.
+            for key, value in (("x_l", problem.lb), ("x_u", problem.ub)):
+                if value is not None and value is self._bounds.get(key) and not value.flags.writeable:
+                    data[key] = None
+            workspace.update(**data)
+        self._bounds = {"x_l": problem.lb, "x_u": problem.ub}
+        status = workspace.solve()
+        return workspace.result.x, status == piqp.PIQP_SOLVED, True, {"info": workspace.result.info}
 
 
 class _Daqp(_Direct):
@@ -319,8 +330,7 @@ class _Daqp(_Direct):
     def accepts(cls, options: dict) -> bool:
         return _daqp_accepts(tuple(sorted(options)))
 
-    def run(self, problem: QuadraticProblem, level: int) -> tuple[np.ndarray, float]:
-        start = time.perf_counter()
+    def _solve(self, problem: QuadraticProblem, dims: tuple) -> tuple[Any, bool, bool, dict]:
         upper, lower, A, n_eq = self._rows(problem)
         m = upper.shape[0]
         sense = np.zeros(m, dtype=np.intc)  # new every call: daqp marks the active set in it
@@ -328,38 +338,25 @@ class _Daqp(_Direct):
             sense[m - n_eq :] = 5  # equality rows
         H = np.ascontiguousarray(problem.P, dtype=float)
         f = np.ascontiguousarray(problem.q, dtype=float)
-        dims = _dims(problem)
         model = self._workspace
-        try:
-            # daqp's update() fails (IndexError) on problems without constraint rows, every
-            # second call: those get a fresh setup each time.
-            if model is None or dims != self._dims or m == 0:
-                self._workspace = self._dims = None
-                model = daqp.Model()
-                if self.options:
-                    model.settings = dict(self.options)
-                flag = model.setup(H, f, A, upper, lower, sense)
-                flag = flag[0] if isinstance(flag, tuple) else flag
-                if flag < 0:
-                    raise RuntimeError(f"daqp setup failed with exit flag {flag}")
-                self._workspace, self._dims = model, dims
-            else:
-                flag = model.update(H=H, f=f, A=A, bupper=upper, blower=lower, sense=sense)
-                if flag < 0:
-                    raise RuntimeError(f"daqp update failed with exit flag {flag}")
-            x, _, exitflag, info = model.solve()
-        except Exception as exc:  # noqa: BLE001 - any backend failure becomes a typed error
+        # daqp's update() fails (IndexError) on problems without constraint rows, every second
+        # call: those get a fresh setup each time.
+        if model is None or dims != self._dims or m == 0:
             self._workspace = self._dims = None
-            raise QPSolveError(
-                f"solver 'daqp' raised {type(exc).__name__}: {exc}", problem, None, "daqp", level
-            ) from exc
-        elapsed = time.perf_counter() - start
-        x = np.array(x, dtype=float)  # the model's buffer is reused
-        if exitflag <= 0:
-            self._workspace = self._dims = None
-            sol = _failed_solution(problem, None, {"exitflag": exitflag, "info": info})
-            raise QPSolveError("solver 'daqp' found no solution", problem, sol, "daqp", level)
-        return x, elapsed
+            model = daqp.Model()
+            if self.options:
+                model.settings = dict(self.options)
+            flag = model.setup(H, f, A, upper, lower, sense)
+            flag = flag[0] if isinstance(flag, tuple) else flag
+            if flag < 0:
+                raise RuntimeError(f"daqp setup failed with exit flag {flag}")
+            self._workspace, self._dims = model, dims
+        else:
+            flag = model.update(H=H, f=f, A=A, bupper=upper, blower=lower, sense=sense)
+            if flag < 0:
+                raise RuntimeError(f"daqp update failed with exit flag {flag}")
+        x, _, exitflag, info = model.solve()
+        return x, exitflag > 0, False, {"exitflag": exitflag, "info": info}
 
     def _rows(self, problem: QuadraticProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """The ``bupper``, ``blower``, constraint matrix and number of equality rows of daqp.
@@ -444,8 +441,6 @@ class QPSolver:
         settings = {**SOLVER_DEFAULTS.get(solver, {}), **options}
         direct = _DIRECT.get(solver)
         self._direct = direct(settings) if direct is not None and direct.accepts(settings) else None
-        #: Number of problems solved only by a second attempt (:data:`SOLVER_RETRY`).
-        self.retries = 0
 
     @property
     def direct(self) -> bool:
@@ -462,7 +457,6 @@ class QPSolver:
             retry = SOLVER_RETRY.get(self.solver)
             if retry is None or any(key in self.options for key in retry):
                 raise
-            self.retries += 1
             try:
                 again = solve_generic(problem, self.solver, level, **{**self.options, **retry})
             except QPSolveError:

@@ -142,6 +142,7 @@ class GHCEnv(gym.Env, EzPickle):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.parametrization.size,), dtype=np.float32)
         self._episode = 0
         self._errors_key: tuple[int, float] | None = None
+        self._refreshed_key: tuple[int, float] | None = None
         self._errors: list[np.ndarray] = []
         low, high = self._observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
@@ -278,7 +279,7 @@ class GHCEnv(gym.Env, EzPickle):
         self._transition_start = 0.0
         self._params = self._params_of(self._alpha)
         self._episode += 1  # the task targets changed: cached task errors are stale
-        self._before_tick()
+        self._refresh()
         obs = self._observation()
         info = {"task_errors": self._named_errors(), "alpha": self.alpha, "time": self.time}
         if self.render_mode == "human":
@@ -307,7 +308,7 @@ class GHCEnv(gym.Env, EzPickle):
         tau_ratio = 0.0
         for _ in range(self.control_substeps):
             self._advance_alpha(rate)
-            self._before_tick()
+            self._refresh()
             contact = self._contact()
             try:
                 out = self.controller.compute(
@@ -333,7 +334,7 @@ class GHCEnv(gym.Env, EzPickle):
             self._after_tick()
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
-        self._before_tick()
+        self._refresh()
         obs = self._observation()
         reward, terms = self._reward()
         terminated, reason = self._unsafe()
@@ -427,6 +428,17 @@ class GHCEnv(gym.Env, EzPickle):
         if over_v > 0.0:
             return True, "joint velocity far beyond its bound"
         return False, ""
+
+    def _refresh(self) -> None:
+        """Run :meth:`_before_tick` once per simulated state.
+
+        The end of a step and the first tick of the next see the same state; measurements that
+        count (the force task's release hysteresis) must see it once.
+        """
+        key = (self._episode, self.sim.data.time)
+        if key != self._refreshed_key:
+            self._refreshed_key = key
+            self._before_tick()
 
     def _task_errors(self) -> list[np.ndarray]:
         """Error vector of each task at the current state (computed once per state).

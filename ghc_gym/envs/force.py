@@ -100,7 +100,6 @@ class KukaForceEnv(GHCEnv):
         parse_hierarchy(initial_hierarchy, 3)
         self.initial_hierarchy = initial_hierarchy
         self.measured_force = 0.0
-        self._measured_key: tuple[int, float] | None = None
         self._own_kwargs = dict(
             desired_force=desired_force,
             contact_threshold=contact_threshold,
@@ -147,11 +146,6 @@ class KukaForceEnv(GHCEnv):
         return q0, alpha0
 
     def _before_tick(self) -> None:
-        # Once per simulated state: the force task's release hysteresis counts measurements.
-        key = (self._episode, self.sim.data.time)
-        if key == self._measured_key:
-            return
-        self._measured_key = key
         self._wrench = self.sim.contact_force("tool_tip")  # force of the table on the robot
         self.measured_force = float(self._wrench[2])  # pushing down = table pushing up
         self._ee_task.set_measured_force(self.measured_force)

@@ -97,10 +97,5 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
         self._ee_task = FramePositionTask("ee", self.robot.ee_site, self.center, kp=kp, kd=kd)
         return [self._ee_task, *tasks[1:]]
 
-    def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
-        q0, alpha = super()._reset_episode(rng, options)
-        self._ee_task.set_target(*lemniscate(0.0, self.center, self.size, self.period))
-        return q0, alpha
-
     def _before_tick(self) -> None:
         self._ee_task.set_target(*lemniscate(self.time, self.center, self.size, self.period))

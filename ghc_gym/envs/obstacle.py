@@ -25,7 +25,7 @@ class KukaObstacleEnv(GHCEnv):
     ``axis`` is a random horizontal direction and ``phase`` random per episode
     (``obstacle="fixed"``: along y, phase 0).
 
-    **Tasks.** 1 ``avoid``: keep the end effector at least ``safe_distance`` (0.2 m) from the
+    **Tasks.** 1 ``avoid``: keep the end effector at least ``safe_distance`` (0.15 m) from the
     sphere's centre (:class:`~ghc_gym.controller.contact_tasks.DistanceTask`, kp = 100, kd = 20);
     2 ``ee``: end-effector position; 3 ``posture``. ``avoid`` and ``ee`` can be deleted.
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ghc_gym.envs import KukaForceEnv
+from ghc_gym.envs.force import DESIRED_FORCE
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings
 from ghc_gym.experiments.plotting import PRESET_LABEL, plot_alphas, pyplot, save
@@ -29,9 +30,6 @@ SCHEDULE = "2>1>3 => 1>2>3"
 #: Time of the hierarchy change [s] and its eq. 15 duration [s].
 SWITCH_TIME = 1.0
 TRANSITION = 2.0
-#: Desired force per preset [N]: what the preset's torque bounds let the arm hold while the elbow
-#: and posture tasks act (under the paper's 1.5 N m, 2 N still holds and 3 N saturates joint 2).
-DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
 #: The force error must stay below this share of the desired force from 1 s after the impact.
 FORCE_TOLERANCE = 0.05
 SETTLE_AFTER = 1.0
@@ -231,7 +229,6 @@ class ForceExperiment(Experiment):
         axes[0].text(0.5 * SWITCH_TIME, 1.08, "2>1>3", ha="center", fontsize=9)
         axes[0].text(SWITCH_TIME + TRANSITION + 0.5, 1.08, "1>2>3", ha="left", fontsize=9)
         fig.suptitle(f"Reaching and pushing on a table, GHC (Fig. 10)\n{PRESET_LABEL[preset]}", fontsize=11)
-        fig.tight_layout()
         return [save(fig, out / f"force_{preset}.png")]
 
     def report(self, summaries: dict[str, dict[str, Any]], settings: Settings) -> str:

@@ -181,7 +181,6 @@ class LemniscateExperiment(Experiment):
         )
         ax.legend(loc="upper right", fontsize=8, markerscale=6)
         ax.grid(True, alpha=0.3)
-        fig.tight_layout()
         paths.append(save(fig, out / f"lemniscate_{preset}_path.png"))
         # Fig. 7: errors.
         fig, ax = plt.subplots(figsize=(10, 4.2))
@@ -195,7 +194,6 @@ class LemniscateExperiment(Experiment):
             fontsize=10,
             pad=18,
         )
-        fig.tight_layout()
         paths.append(save(fig, out / f"lemniscate_{preset}_errors.png"))
         # Fig. 8: velocities and torques; raw with the uniform paper limits, else ratios to the limits.
         uniform = preset == "paper"
@@ -220,7 +218,6 @@ class LemniscateExperiment(Experiment):
         fig.suptitle(
             f"Joint velocities and torques against their limits (Fig. 8)\n{PRESET_LABEL[preset]}", fontsize=11
         )
-        fig.tight_layout()
         paths.append(save(fig, out / f"lemniscate_{preset}_limits.png"))
         return paths
 

@@ -132,7 +132,6 @@ class NonStrictExperiment(Experiment):
             f"{PRESET_LABEL[preset]}",
             fontsize=10,
         )
-        fig.tight_layout()
         return [save(fig, out / f"nonstrict_{preset}_errors.png")]
 
     def report(self, summaries: dict[str, dict[str, Any]], settings: Settings) -> str:

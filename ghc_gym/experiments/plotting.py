@@ -95,7 +95,8 @@ def plot_alphas(ax: Any, rec: Recording) -> None:
 
 
 def save(fig: Any, path: Path) -> Path:
-    """Write ``fig`` as PNG and close it."""
+    """Lay ``fig`` out, write it as PNG and close it."""
+    fig.tight_layout()
     fig.savefig(path, dpi=110)
     pyplot().close(fig)
     return path

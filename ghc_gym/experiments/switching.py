@@ -358,7 +358,6 @@ class SwitchingExperiment(Experiment):
                 f"Task errors with static targets, {VARIANT_LABEL[variant]}\n{PRESET_LABEL[preset]}",
                 fontsize=11,
             )
-            fig.tight_layout()
             paths.append(save(fig, out / f"switching_{preset}_{variant}.png"))
         fig, ax = plt.subplots(figsize=(10, 4.2))
         for variant, rec in runs.items():
@@ -369,7 +368,6 @@ class SwitchingExperiment(Experiment):
         ax.set_title(f"Integral of absolute joint jerk (Fig. 5)\n{PRESET_LABEL[preset]}", fontsize=11, pad=18)
         ax.legend(loc="upper left")
         ax.grid(True, alpha=0.3)
-        fig.tight_layout()
         paths.append(save(fig, out / f"switching_{preset}_jerk.png"))
         return paths
 

@@ -196,7 +196,6 @@ class TimingExperiment(Experiment):
             f"{settings.solver}\n{PRESET_LABEL[preset]} (the iCub: its URDF limits, gravity)",
             fontsize=10,
         )
-        fig.tight_layout()
         return [save(fig, out / f"timing_{preset}.png")]
 
     def report(self, summaries: dict[str, dict[str, Any]], settings: Settings) -> str:
