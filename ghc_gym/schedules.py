@@ -14,7 +14,7 @@ import numpy as np
 
 from ghc_gym.controller.priorities import parse_hierarchy, transition_alpha, validate_alpha
 
-__all__ = ["PAPER_SCHEDULE", "Schedule"]
+__all__ = ["PAPER_SCHEDULE", "Schedule", "SchedulePolicy"]
 
 #: The schedule of the paper's section 6.1.
 PAPER_SCHEDULE = "3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3"
@@ -106,19 +106,25 @@ class Schedule:
 class SchedulePolicy:
     """Play a :class:`Schedule` in an env, with the ``predict`` interface of stable-baselines3.
 
-    At each call it returns the action (``"alpha"`` mode) commanding the hierarchy of the phase in
-    force at the env's current time; the env performs the eq. 15 transition per control tick with
-    its ``transition_time``, which must equal the schedule's (so transitions shorter than a policy
-    step, like the paper's 0.005 s, are resolved at the control rate). Phase changes take effect
-    at the first policy step at or after their time.
+    The policy reads the time from the observation's last entry (the time since the reset, in
+    every ghc_gym env), so it takes batched observations and works in a vectorized env; under
+    ``VecNormalize`` give it the unnormalized observation (``venv.get_original_obs()``).
+
+    If the env's ``transition_time`` equals the schedule's, each call returns the action commanding
+    the hierarchy of the phase in force (phase changes take effect at the first policy step at or
+    after their time) and the env performs the eq. 15 transition per control tick, so transitions
+    shorter than a policy step, like the paper's 0.005 s, are resolved at the control rate.
+    Otherwise (e.g. the registered envs' instant switches, ``transition_time=0``) each call
+    commands the schedule's priority matrix at the end of the coming policy step: the transitions
+    are then sampled at the policy rate.
 
     Args:
         schedule: the schedule to play.
-        env: the environment (wrappers are looked through).
+        env: an env of the configuration the policy acts in (wrappers are looked through); it is
+            only read at construction (task count, action encoding, policy period).
 
     Raises:
-        ValueError: the env is not in ``"alpha"`` mode, has another number of tasks, or another
-            ``transition_time``.
+        ValueError: the env is not in ``"alpha"`` mode or has another number of tasks.
     """
 
     def __init__(self, schedule: Schedule, env) -> None:
@@ -127,17 +133,33 @@ class SchedulePolicy:
             raise ValueError("SchedulePolicy needs an env with action_mode='alpha'")
         if len(base.task_names) != schedule.n_tasks:
             raise ValueError(f"schedule is for {schedule.n_tasks} tasks, the env has {len(base.task_names)}")
-        if not np.isclose(base.transition_time, schedule.transition_time):
-            raise ValueError(
-                f"the env's transition_time ({base.transition_time} s) must equal the schedule's "
-                f"({schedule.transition_time} s): create the env with "
-                f"transition_time={schedule.transition_time}"
-            )
         self.schedule = schedule
-        self.env = base
+        self.dt = float(base.dt)
+        #: Whether the env performs the schedule's transitions itself (equal transition times).
+        self.exact_transitions = bool(np.isclose(base.transition_time, schedule.transition_time))
+        self._encode = base.encode_action
         self._actions = [base.encode_action(a) for a in schedule.targets]
 
+    def action_at(self, t: float) -> np.ndarray:
+        """The action at time ``t`` [s] since the reset."""
+        if self.exact_transitions:
+            return self._actions[self.schedule.phase_index(t + 1e-9)].copy()
+        try:
+            return self._encode(self.schedule.alpha_at(t + self.dt))
+        except ValueError:  # a blend the parametrization cannot represent: the phase's target
+            return self._actions[self.schedule.phase_index(t + self.dt)].copy()
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Return ``(action, state)`` like a stable-baselines3 model (``observation`` is unused)."""
-        index = self.schedule.phase_index(self.env.time + 1e-9)
-        return self._actions[index].copy(), state
+        """Return ``(action, state)`` like a stable-baselines3 model.
+
+        Args:
+            observation: one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``; only its
+                last entry (the time since the reset [s]) is read.
+            state: returned unchanged.
+            episode_start: unused (the time is observed).
+            deterministic: unused (the policy is deterministic).
+        """
+        obs = np.asarray(observation, dtype=float)
+        if obs.ndim == 1:
+            return self.action_at(float(obs[-1])), state
+        return np.stack([self.action_at(float(t)) for t in obs[:, -1]]), state

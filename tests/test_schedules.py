@@ -43,12 +43,24 @@ def test_schedule_errors(entries, match):
         Schedule(entries, 3)
 
 
-def test_schedule_policy_requires_matching_transition_time():
+def test_schedule_policy_in_the_registered_env_samples_transitions_at_the_policy_rate():
     import gymnasium as gym
 
-    env = gym.make("ghc_gym/KukaPrioritySwitch-v0")
-    with pytest.raises(ValueError, match="transition_time"):
-        SchedulePolicy(Schedule.paper(), env)
+    env = gym.make("ghc_gym/KukaPrioritySwitch-v0")  # transition_time 0, the schedule's 0.005 s
+    schedule = Schedule.parse("1>2>3 => 2>1>3", 1.0, 3, transition_time=0.5)
+    policy = SchedulePolicy(schedule, env)
+    assert not policy.exact_transitions
+    base = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    for _ in range(60):
+        t = obs[-1]
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
+        np.testing.assert_allclose(base.alpha, schedule.alpha_at(t + base.dt), atol=1e-6)
+    assert obs[-1] == pytest.approx(1.2)
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    np.testing.assert_allclose(batch, np.stack([policy.predict(obs)[0]] * 2))
+    SchedulePolicy(Schedule.paper(), env)  # the paper's schedule too
 
 
 def test_paper_schedule_top_task_converges_in_every_phase(record_property):

@@ -41,6 +41,8 @@ UNSAFE_POSITION_MARGIN = 0.05
 UNSAFE_VELOCITY_FACTOR = 2.0
 #: Bound of unbounded observation entries (errors [m, rad], targets [m], forces [N]).
 OBS_BOUND = 1e3
+#: Upper bound of the observation's last entry, the time since the reset [s].
+OBS_TIME_BOUND = 1e6
 
 
 class GHCEnv(gym.Env, EzPickle):
@@ -463,7 +465,7 @@ class GHCEnv(gym.Env, EzPickle):
         """Generous finite bounds for the observation.
 
         Joints +-2 pi rad, velocities +-100 rad/s, errors and env-specific entries +-OBS_BOUND,
-        priorities [0, 1].
+        priorities [0, 1], time [0, OBS_TIME_BOUND].
         """
         n = self.robot.n_joints
         nt = len(self.tasks)
@@ -475,6 +477,7 @@ class GHCEnv(gym.Env, EzPickle):
                 np.full(sum(t.dim for t in self.tasks), -OBS_BOUND),
                 np.zeros(nt * nt),
                 extra_low,
+                [0.0],
             ]
         )
         high = np.concatenate(
@@ -484,6 +487,7 @@ class GHCEnv(gym.Env, EzPickle):
                 np.full(sum(t.dim for t in self.tasks), OBS_BOUND),
                 np.ones(nt * nt),
                 extra_high,
+                [OBS_TIME_BOUND],
             ]
         )
         return low, high
@@ -501,5 +505,6 @@ class GHCEnv(gym.Env, EzPickle):
                 *self._task_errors(),
                 self._alpha.ravel(),
                 self._extra_observation(),
+                [self.sim.time],
             ]
         )

@@ -59,7 +59,8 @@ class KukaForceEnv(GHCEnv):
     [N] and ``info["in_contact"]`` (force row active).
 
     **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9), the
-    table target (3), desired force, measured force [N] and the contact flag: 42 values.
+    table target (3), desired force, measured force [N], the contact flag and the time since the
+    reset [s]: 43 values.
 
     **Action.** As in every ghc_gym env: 5 values (pairwise), 8 (full).
 
@@ -160,6 +161,17 @@ class KukaForceEnv(GHCEnv):
         # MuJoCo's Jacobian of the state just simulated (the controller's model would evaluate
         # the whole dynamics a second time this tick for it).
         return self.sim.site_jacobian(self.robot.ee_site), normal
+
+    def scripted_hierarchy(self, observation: np.ndarray | None = None, switch_time: float = 1.0) -> str:
+        """The paper's rule: the elbow on top (``2>1>3``) until ``switch_time`` [s], then ``1>2>3``.
+
+        Args:
+            observation: an observation of this env (unnormalized); its time entry is used. None
+                reads the simulator's time.
+            switch_time: time [s] of the switch.
+        """
+        t = self.time if observation is None else float(np.asarray(observation)[-1])
+        return "2>1>3" if t < switch_time else "1>2>3"
 
     def _extra_info(self) -> dict[str, Any]:
         return {"contact_force": self.measured_force, "in_contact": bool(self._ee_task.in_contact)}

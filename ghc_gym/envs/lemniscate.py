@@ -58,7 +58,7 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
 
     **Reward, observation, action, phases.** As in the priority-switching env (phase weights from
     the paper's schedule by default), with the end-effector error scale 0.02 m; the observation's
-    end-effector target is the current point of the lemniscate. 53 values; action size 5
+    end-effector target is the current point of the lemniscate. 54 values; action size 5
     (pairwise).
 
     **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate.

@@ -41,7 +41,8 @@ class KukaObstacleEnv(GHCEnv):
     ``2>1>3``). No fixed strict order does both. :meth:`scripted_hierarchy` implements this rule.
 
     **Observation** (flat): q (7), v (7), task errors (1 + 3 + 7), priority matrix (9), ee target
-    (3), obstacle position (3) and velocity (3), distance from the tool to the obstacle (1): 44.
+    (3), obstacle position (3) and velocity (3), distance from the tool to the obstacle (1), time
+    since the reset [s] (1): 45.
 
     **Action.** Pairwise: 3 pair values + 2 activations = 5; full: 8.
 
@@ -126,10 +127,15 @@ class KukaObstacleEnv(GHCEnv):
             s
         ) * self._axis
 
-    def scripted_hierarchy(self, near: float = 0.25) -> str:
-        """The rule of a good schedule: avoidance on top when the obstacle is within ``near`` [m]."""
-        p, _ = self.obstacle_state()
-        d = np.linalg.norm(self.sim.site_position(self.robot.ee_site) - p)
+    def scripted_hierarchy(self, observation: np.ndarray | None = None, near: float = 0.25) -> str:
+        """The rule of a good schedule: avoidance on top when the obstacle is within ``near`` [m].
+
+        Args:
+            observation: an observation of this env (unnormalized); its distance entry is used.
+                None reads the simulator (the current state).
+            near: distance [m] from the tool to the obstacle's centre below which avoidance leads.
+        """
+        d = self._distance() if observation is None else float(np.asarray(observation)[-2])
         return "1>2>3" if d < near else "2>3"
 
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):

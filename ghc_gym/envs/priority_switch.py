@@ -49,7 +49,7 @@ class KukaPrioritySwitchEnv(GHCEnv):
 
     **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9,
     row-major), ee target (3), elbow target (3), posture target (7), the phase's reward weights (3)
-    and the fraction of the phase elapsed (1): 53 values.
+    the fraction of the phase elapsed (1) and the time since the reset [s] (1): 54 values.
 
     **Action.** The priorities (see :class:`~ghc_gym.envs.base.GHCEnv`): pairwise 3 pair values +
     2 activations (ee, elbow) = 5; full 8; without deletion 3 (pairwise) or 6 (full).
@@ -165,6 +165,19 @@ class KukaPrioritySwitchEnv(GHCEnv):
         alpha0 = self._reset_hierarchy(options, self.initial_hierarchy, known=("targets",))
         q0 = self.robot.home + rng.uniform(-0.05, 0.05, self.robot.n_joints)
         return q0, alpha0
+
+    def scripted_hierarchy(self, observation: np.ndarray | None = None) -> str:
+        """The rule of a good schedule: the tasks in the order of the phase's reward weights.
+
+        The top-weighted task leads; a task of weight 0 is deleted (``1>3`` for weights (1, 0, 0.1)).
+
+        Args:
+            observation: an observation of this env (unnormalized); its reward-weight entries
+                are used. None reads the current phase.
+        """
+        w = self.reward_weights if observation is None else np.asarray(observation)[-5:-2]
+        order = [int(k) for k in np.argsort(-w, kind="stable") if w[k] > 0]
+        return ">".join(str(k + 1) for k in order)
 
     @property
     def phase(self) -> int:
