@@ -8,26 +8,40 @@ and step MuJoCo. The controller never sees MuJoCo and this layer never builds a 
 
 from __future__ import annotations
 
+import copy
+import math
 from abc import abstractmethod
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from ghc_gym.controller import (
+    CONTROLLERS,
     Controller,
     QPSolveError,
     Task,
+    available_solvers,
     make_controller,
     parse_hierarchy,
     validate_alpha,
 )
 from ghc_gym.controller.priorities import transition_alpha
-from ghc_gym.envs.actions import PriorityParametrization
+from ghc_gym.envs.actions import PARAMETRIZATIONS, PriorityParametrization
 from ghc_gym.envs.simulation import SceneBuilder, Simulation
-from ghc_gym.robots import ROBOTS, get_preset, get_robot
+from ghc_gym.envs.validation import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_mapping,
+    check_real,
+    check_string,
+    check_vector,
+)
+from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
 __all__ = ["ACTION_MODES", "GHCEnv"]
 
@@ -43,6 +57,55 @@ UNSAFE_VELOCITY_FACTOR = 2.0
 OBS_BOUND = 1e3
 #: Upper bound of the observation's last entry, the time since the reset [s].
 OBS_TIME_BOUND = 1e6
+#: Bounds of the simulation and control period [s] ...
+MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
+#: ... and of the policy period ``control_substeps * timestep`` [s].
+MAX_POLICY_PERIOD = 1.0
+#: Largest rendered frame side [px].
+MAX_FRAME_SIZE = 8192
+#: Default of ``max_fallback_ticks``: consecutive QP failures (safe torque) before the episode ends.
+MAX_FALLBACK_TICKS = 50
+#: MuJoCo warnings that mean an unstable simulation (MuJoCo then resets its data inside mj_step).
+UNSTABLE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+#: Controller options of the env's controllers that are numbers (their ranges are checked there).
+_NUMERIC_CONTROLLER_OPTIONS = (
+    "regularization",
+    "torque_regularization",
+    "damping",
+    "slack_weight",
+    "eps",
+    "weight_ratio",
+)
+
+
+#: MuJoCo's state entries in :meth:`GHCEnv.get_state` (with ``time``).
+_MJ_STATE = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "mocap_pos", "mocap_quat")
+
+
+def _object_state(obj: Any) -> dict[str, Any]:
+    """A deep copy of an object's attributes, nested tasks as their own states."""
+    return {
+        key: ("task", _object_state(value)) if isinstance(value, Task) else ("value", copy.deepcopy(value))
+        for key, value in vars(obj).items()
+    }
+
+
+def _restore_object(obj: Any, state: dict[str, Any]) -> None:
+    """Put back what :func:`_object_state` returned, in place (nested tasks keep their identity)."""
+    for key, (kind, value) in state.items():
+        if kind == "task":
+            _restore_object(getattr(obj, key), value)
+        else:
+            setattr(obj, key, copy.deepcopy(value))
+
+
+def _fmt(values: np.ndarray) -> str:
+    """A short printout of a joint vector."""
+    return np.array2string(np.asarray(values), precision=3, separator=", ")
 
 
 class GHCEnv(gym.Env, EzPickle):
@@ -95,35 +158,44 @@ class GHCEnv(gym.Env, EzPickle):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        max_fallback_ticks: int = MAX_FALLBACK_TICKS,
+        strict: bool = False,
         **kwargs: Any,
     ) -> None:
         if kwargs:  # subclasses pass their own keyword arguments on; anything left is unknown
             raise TypeError(f"{type(self).__name__} got unknown keyword arguments: {sorted(kwargs)}")
-        if robot not in ROBOTS:
-            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-        get_preset(preset)  # validates
-        if not isinstance(control_substeps, (int, np.integer)) or control_substeps < 1:
-            raise ValueError(f"control_substeps must be a positive integer, got {control_substeps!r}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        if not np.isfinite(transition_time) or transition_time < 0:
-            raise ValueError(f"transition_time must be >= 0 [s], got {transition_time!r}")
-        if not np.isfinite(max_rate) or max_rate <= 0:
-            raise ValueError(f"max_rate must be positive [1/s], got {max_rate!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}")
+        check_choice("robot", robot, sorted(ROBOTS))
+        check_choice("preset", preset, sorted(PRESETS))
+        check_choice("controller", controller, sorted(CONTROLLERS))
+        check_choice("solver", solver, available_solvers())
+        timestep = check_real("timestep", timestep, low=MIN_TIMESTEP, high=MAX_TIMESTEP, unit="s")
+        substeps_max = int(MAX_POLICY_PERIOD / timestep + 1e-9)
+        control_substeps = check_int("control_substeps", control_substeps, low=1, high=substeps_max)
+        check_choice("action_mode", action_mode, ACTION_MODES)
+        check_choice("parametrization", parametrization, PARAMETRIZATIONS)
+        check_bool("allow_deletion", allow_deletion)
+        max_rate = check_real("max_rate", max_rate, low=0.0, low_open=True, high=1.0 / timestep, unit="1/s")
+        options = self._check_controller_options(controller, controller_options)
+        check_bool("report_timing", report_timing)
+        check_choice("render_mode", render_mode, self.metadata["render_modes"], allow_none=True)
+        width = check_int("width", width, low=1, high=MAX_FRAME_SIZE)
+        height = check_int("height", height, low=1, high=MAX_FRAME_SIZE)
+        self.max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
+        self.strict = check_bool("strict", strict)
         self.robot = get_robot(robot)
         self.preset = preset
-        self.control_substeps = int(control_substeps)
+        self.control_substeps = control_substeps
         self.action_mode = action_mode
-        self.transition_time = float(transition_time)
-        self.max_rate = float(max_rate)
+        self._transition_time = check_real("transition_time", transition_time, low=0.0, unit="s")
+        self.max_rate = max_rate
         self.render_mode = render_mode
         self.report_timing = bool(report_timing)
         self.last_timing: dict[str, float] = {"solve_time": 0.0, "controller_time": 0.0}
-        self.width, self.height = int(width), int(height)
+        self.width, self.height = width, height
 
         self.sim = Simulation(self.robot, preset, scene=self._scene_builder(), timestep=timestep)
+        visual = self.sim.model.vis.global_  # the offscreen buffer must hold the requested frame
+        visual.offwidth, visual.offheight = max(visual.offwidth, width), max(visual.offheight, height)
         self.tasks: list[Task] = self._make_tasks()
         self.task_names: tuple[str, ...] = tuple(t.name for t in self.tasks)
         deletable = [allow_deletion and name in self._deletable_tasks() for name in self.task_names]
@@ -136,7 +208,7 @@ class GHCEnv(gym.Env, EzPickle):
             self.sim.limits,
             dt=self.sim.dt,
             solver=solver,
-            **(controller_options or {}),
+            **options,
         )
         self.dt = self.sim.dt * self.control_substeps
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
@@ -153,6 +225,9 @@ class GHCEnv(gym.Env, EzPickle):
         self._alpha_to = self._alpha.copy()
         self._params = np.zeros(self.parametrization.size)
         self._transition_start = 0.0
+        self._fallback_run = 0  # consecutive control ticks on the safe torque
+        self._steps = 0  # env steps since the reset
+        self._pre_step = (np.empty(self.sim.model.nq), np.empty(self.sim.model.nv))
         self._viewer = None
         EzPickle.__init__(
             self,
@@ -172,8 +247,53 @@ class GHCEnv(gym.Env, EzPickle):
             render_mode=render_mode,
             width=width,
             height=height,
+            max_fallback_ticks=max_fallback_ticks,
+            strict=strict,
             **self._pickle_kwargs(),
         )
+
+    @property
+    def transition_time(self) -> float:
+        """Duration [s] of the eq. 15 transition to a new command (``"alpha"`` mode).
+
+        Setting it (as :class:`~ghc_gym.envs.HierarchyActions` does) also sets the value a pickled
+        copy is constructed with.
+        """
+        return self._transition_time
+
+    @transition_time.setter
+    def transition_time(self, value: float) -> None:
+        self._transition_time = check_real("transition_time", value, low=0.0, unit="s")
+        if hasattr(self, "_ezpickle_kwargs"):
+            self._ezpickle_kwargs["transition_time"] = self._transition_time
+
+    @staticmethod
+    def _check_controller_options(controller: str, options: Any) -> dict[str, Any]:
+        """``controller_options``: a dict of the controller's own keyword arguments.
+
+        Names are checked against the controller's signature (``dt`` and ``solver`` are set by
+        the env) and numbers for their type; the controller checks their ranges.
+        """
+        import inspect
+
+        cls = CONTROLLERS[controller]
+        names = [
+            name
+            for klass in cls.__mro__
+            if "__init__" in vars(klass)
+            for name, p in inspect.signature(klass.__init__).parameters.items()
+            if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and name not in ("self",))
+        ]
+        env_set = ("self", "model", "tasks", "limits", "dt", "solver")
+        known = [n for n in dict.fromkeys(names) if n not in env_set]
+        out = check_mapping("controller_options", options, known or None)
+        for name in _NUMERIC_CONTROLLER_OPTIONS:
+            if name in out and not (name == "torque_regularization" and out[name] is None):
+                check_real(f"controller_options[{name!r}]", out[name])
+        if "solver_options" in out:
+            label = "controller_options['solver_options']"
+            out["solver_options"] = check_mapping(label, out["solver_options"])
+        return out
 
     # ------------------------------------------------------------------ subclass hooks
     def _scene_builder(self) -> SceneBuilder | None:
@@ -209,12 +329,56 @@ class GHCEnv(gym.Env, EzPickle):
         Raises:
             ValueError: unknown reset options remain, or the hierarchy is invalid.
         """
-        hierarchy = options.pop("hierarchy", default)
         if options:
+            unknown = sorted(k for k in options if k != "hierarchy")
+            if unknown:
+                names = ", ".join((*known, "hierarchy", "qpos", "qvel"))
+                raise ValueError(f"unknown reset options {unknown}; known: {names}")
+        if "hierarchy" in options:
+            return self._check_hierarchy("options['hierarchy']", options.pop("hierarchy"))
+        return self._check_hierarchy("initial_hierarchy", default)
+
+    def _check_hierarchy(self, name: str, value: Any) -> np.ndarray:
+        """The priority matrix of a hierarchy string, which must keep every non-deletable task.
+
+        Raises:
+            TypeError: ``value`` is not a string.
+            ValueError: bad syntax, or it deletes a task that the action cannot delete (posture
+                never; with ``allow_deletion=False`` none).
+        """
+        check_string(name, value, "a hierarchy string such as '1>2>3'")
+        try:
+            alpha = parse_hierarchy(value, len(self.tasks))
+        except ValueError as exc:
             raise ValueError(
-                f"unknown reset options {sorted(options)}; known: {', '.join((*known, 'hierarchy'))}"
+                f"{name} must be a hierarchy of tasks 1..{len(self.tasks)}, got {value!r}: {exc}"
+            ) from None
+        deleted = [
+            self.task_names[k]
+            for k in range(len(self.tasks))
+            if alpha[k, k] > 0.0 and not self.parametrization.deletable[k]
+        ]
+        if deleted:
+            raise ValueError(
+                f"{name}={value!r} deletes {deleted}, which cannot be deleted here (posture never; "
+                f"deletable: {[self.task_names[k] for k in self.parametrization.deletable_tasks]}); "
+                "name every non-deletable task in the hierarchy"
             )
-        return parse_hierarchy(hierarchy, len(self.tasks))
+        return alpha
+
+    def _after_reset(self) -> None:
+        """Set what depends on the start state (called after the simulation is reset)."""
+
+    def _worst_step_reward(self) -> float:
+        """The lowest reward one step can pay (every term at its bound); sets the failure penalty."""
+        return -10.0
+
+    def _extra_state(self) -> dict[str, Any]:
+        """Env-specific state for :meth:`get_state` (phases, obstacle motion, measurements)."""
+        return {}
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`_extra_state` returned."""
 
     def _before_tick(self) -> None:
         """Update time-varying targets and measurements before a control tick."""
@@ -257,6 +421,89 @@ class GHCEnv(gym.Env, EzPickle):
         """Simulated time since the reset [s]."""
         return self.sim.time
 
+    def get_state(self) -> dict[str, Any]:
+        """Everything the next steps depend on, so that :meth:`set_state` continues bit-identically.
+
+        Holds MuJoCo's state (``time``, ``qpos``, ``qvel``, ``act``, ``ctrl``, ``qacc_warmstart``,
+        ``mocap_pos``, ``mocap_quat``, plus a copy of its whole data as ``mjdata``, whose derived
+        quantities the next tick reads), the priorities and their eq. 15 transition, every task's
+        targets and internal state (integrators, the force task's contact hysteresis), the
+        fallback count, the env's own state (phases, obstacle motion, measurements) and the state
+        of ``np_random``. Wrappers' counters (the time limit's step count) are not part of it.
+        The dict holds copies and pickles.
+        """
+        data = self.sim.data
+        return {
+            "env": type(self).__name__,
+            "task_names": self.task_names,
+            **{key: np.copy(getattr(data, key)) for key in _MJ_STATE},
+            "time": float(data.time),
+            "mjdata": copy.copy(data),
+            "alpha": self._alpha.copy(),
+            "alpha_from": self._alpha_from.copy(),
+            "alpha_to": self._alpha_to.copy(),
+            "params": self._params.copy(),
+            "transition_start": self._transition_start,
+            "transition_time": self._transition_time,
+            "tasks": {t.name: _object_state(t) for t in self.tasks},
+            "fallback_run": self._fallback_run,
+            "refreshed": self._refreshed_key == (self._episode, data.time),
+            "np_random": copy.deepcopy(self.np_random.bit_generator.state),
+            "extra": copy.deepcopy(self._extra_state()),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state from :meth:`get_state` of an env built with the same arguments.
+
+        If MuJoCo's named entries (``qpos``, ``qvel``, ...) were changed, they are applied and
+        MuJoCo's derived quantities recomputed (``mj_forward``); otherwise ``mjdata`` is copied
+        back as it was, for a bit-identical continuation.
+
+        Raises:
+            TypeError: ``state`` is not a dict.
+            ValueError: it is missing entries or comes from a different env or robot.
+        """
+        state = check_mapping("state", state, allow_none=False)
+        missing = [k for k in (*_MJ_STATE, "time", "alpha", "tasks", "np_random", "extra") if k not in state]
+        if missing:
+            raise ValueError(f"state is missing {missing}; pass a dict from get_state()")
+        if state.get("env") != type(self).__name__ or tuple(state.get("task_names", ())) != self.task_names:
+            raise ValueError(
+                f"state comes from {state.get('env')!r} with tasks {state.get('task_names')}, "
+                f"not from {type(self).__name__} with tasks {self.task_names}"
+            )
+        data, model = self.sim.data, self.sim.model
+        for key in _MJ_STATE:
+            if np.shape(state[key]) != getattr(data, key).shape:
+                raise ValueError(
+                    f"state[{key!r}] must have shape {getattr(data, key).shape}, got {np.shape(state[key])}"
+                )
+        saved = state.get("mjdata")
+        exact = isinstance(saved, mujoco.MjData) and float(saved.time) == float(state["time"])
+        exact = exact and all(np.array_equal(getattr(saved, k), state[k]) for k in _MJ_STATE)
+        if exact:
+            mujoco.mj_copyData(data, model, saved)
+        else:
+            mujoco.mj_resetData(model, data)
+            for key in _MJ_STATE:
+                getattr(data, key)[...] = state[key]
+            data.time = check_real("state['time']", state["time"], low=0.0)
+            self.sim.forward()
+        self._alpha = validate_alpha(state["alpha"], len(self.tasks), "state['alpha']")
+        self._alpha_from = np.array(state["alpha_from"], dtype=float)
+        self._alpha_to = np.array(state["alpha_to"], dtype=float)
+        self._params = np.array(state["params"], dtype=float)
+        self._transition_start = float(state["transition_start"])
+        self.transition_time = state["transition_time"]
+        for task in self.tasks:
+            _restore_object(task, state["tasks"][task.name])
+        self._fallback_run = int(state["fallback_run"])
+        self.np_random.bit_generator.state = copy.deepcopy(state["np_random"])
+        self._set_extra_state(copy.deepcopy(state["extra"]))
+        self._episode += 1  # cached task errors are stale; the refresh is as it was
+        self._errors_key = None
+        self._refreshed_key = (self._episode, data.time) if state.get("refreshed") else None
+
     def encode_action(self, alpha: np.ndarray | str) -> np.ndarray:
         """Action (``"alpha"`` mode) that commands the priority matrix ``alpha``.
 
@@ -270,16 +517,35 @@ class GHCEnv(gym.Env, EzPickle):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset the episode (see :class:`gymnasium.Env`). ``options`` are env-specific."""
+        if seed is not None:
+            check_int("seed", seed, low=0)
+        options = check_mapping("options", options)
         super().reset(seed=seed)
-        options = dict(options or {})
+        n = self.robot.n_joints
+        q_start = v_start = None
+        if options.get("qpos") is not None:
+            lim = self.sim.limits
+            q_start = check_vector("options['qpos']", options.pop("qpos"), n, unit="rad")
+            outside = np.flatnonzero((q_start < lim.q_min) | (q_start > lim.q_max))
+            if outside.size:
+                raise ValueError(
+                    "options['qpos'] must lie within the joint limits "
+                    f"[{_fmt(lim.q_min)}, {_fmt(lim.q_max)}] rad; "
+                    f"joints {[int(j) + 1 for j in outside]} are outside: {_fmt(q_start)}"
+                )
+        if options.get("qvel") is not None:
+            v_start = check_vector("options['qvel']", options.pop("qvel"), n, unit="rad/s")
+        options.pop("qpos", None), options.pop("qvel", None)
         self.controller.reset()
         q0, alpha0 = self._reset_episode(self.np_random, options)
-        self.sim.reset(q0)
+        self.sim.reset(q0 if q_start is None else q_start, v_start)
+        self._after_reset()
         self._alpha = validate_alpha(alpha0, len(self.tasks))
         self._alpha_from = self._alpha.copy()
         self._alpha_to = self._alpha.copy()
         self._transition_start = 0.0
         self._params = self._params_of(self._alpha)
+        self._fallback_run = 0
         self._episode += 1  # the task targets changed: cached task errors are stale
         self._refresh()
         obs = self._observation()
@@ -308,6 +574,7 @@ class GHCEnv(gym.Env, EzPickle):
         slack_max = 0.0
         status = "optimal"
         tau_ratio = 0.0
+        failure = ""
         for _ in range(self.control_substeps):
             self._advance_alpha(rate)
             self._refresh()
@@ -327,21 +594,47 @@ class GHCEnv(gym.Env, EzPickle):
                 controller_time += d.compute_time
                 active.update(d.active_limits)
                 slack_max = max(slack_max, float(d.slack.max()))
+                self._fallback_run = 0
             except QPSolveError as exc:
+                if self.strict:
+                    raise QPSolveError(
+                        f"{exc} (at t = {self.time:.6g} s; strict=True raises at the first QP failure)",
+                        exc.problem,
+                        exc.solution,
+                        exc.solver,
+                        exc.level,
+                    ) from exc
+                status = f"failed: {exc}"
+                self._fallback_run += 1
+                if self._fallback_run > self.max_fallback_ticks:
+                    failure = (
+                        f"QP failed on {self._fallback_run} consecutive control ticks "
+                        f"(max_fallback_ticks={self.max_fallback_ticks})"
+                    )
+                    break
                 tau = self._safe_torque()
                 fallback_ticks += 1
-                status = f"failed: {exc}"
             tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / self.sim.limits.tau_max)))
-            self.sim.step(tau)
+            failure = self._checked_step(tau)
+            if failure:
+                break
             self._after_tick()
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()
         obs = self._observation()
-        reward, terms = self._reward()
-        terminated, reason = self._unsafe()
-        if not terminated:
-            terminated, reason = self._terminate()
+        if failure:
+            terminated, reason = False, failure
+        else:
+            reward, terms = self._reward()
+            terminated, reason = self._unsafe()
+            if reason == "non-finite state":  # a failure, not a state of the task
+                terminated, failure = False, reason
+            elif not terminated:
+                terminated, reason = self._terminate()
+        if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
+            reward = self.failure_penalty
+            terms = {"failure": reward}
         info = {
             "task_errors": self._named_errors(),
             "tau": self.sim.data.ctrl[self.sim._act].copy(),
@@ -364,7 +657,7 @@ class GHCEnv(gym.Env, EzPickle):
             info["termination_reason"] = reason
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), terminated, False, info
+        return obs, float(reward), terminated, bool(failure), info
 
     def render(self):
         """``"rgb_array"``: an ``(height, width, 3)`` uint8 frame; ``"human"``: a viewer window."""
@@ -416,6 +709,57 @@ class GHCEnv(gym.Env, EzPickle):
         tau = self.sim.bias - SAFE_DAMPING * diag_m * self.sim.v
         tau = np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(tau, -self.sim.limits.tau_max, self.sim.limits.tau_max)
+
+    @property
+    def failure_penalty(self) -> float:
+        """Reward of the last step of an episode that ends before its time limit.
+
+        The lowest reward a step can pay times the episode's step limit (``spec.max_episode_steps``,
+        else the registered one): a failed or terminated episode never returns more than one that
+        runs to its limit, so ending early cannot pay.
+        """
+        return self._worst_step_reward() * self._episode_limit()
+
+    def _episode_limit(self) -> int:
+        """The episode's step limit: the spec's, else the registered one of this class."""
+        spec = getattr(self, "spec", None)
+        if spec is not None and spec.max_episode_steps:
+            return int(spec.max_episode_steps)
+        from ghc_gym.envs.registration import ENV_SPECS
+
+        for cls in type(self).__mro__:
+            for entry_point, steps in ENV_SPECS.values():
+                if entry_point == f"{cls.__module__}:{cls.__name__}":
+                    return steps
+        return 1
+
+    def _checked_step(self, tau: np.ndarray) -> str:
+        """Step MuJoCo once; on an unstable simulation restore the state before it and say why.
+
+        MuJoCo resets its data inside ``mj_step`` when accelerations, velocities or positions blow
+        up (and counts a warning); a non-finite state may also slip through. Either way the state
+        before the step is put back (the episode ends there, never from a reset state).
+
+        Returns:
+            ``""``, or the failure's description.
+        """
+        data = self.sim.data
+        qpos, qvel = self._pre_step
+        np.copyto(qpos, data.qpos)
+        np.copyto(qvel, data.qvel)
+        time, counts = data.time, data.warning.number.copy()
+        self.sim.step(tau)
+        failure = ""
+        grown = [w for w in UNSTABLE_WARNINGS if data.warning.number[w] > counts[w]]
+        if grown:
+            names = ", ".join(w.name for w in grown)
+            failure = f"unstable simulation: MuJoCo reported {names} and reset its data"
+        elif not math.isfinite(float(data.qpos.dot(data.qpos) + data.qvel.dot(data.qvel))):
+            failure = "non-finite state"
+        if failure:
+            data.qpos[:], data.qvel[:], data.time = qpos, qvel, time
+            self.sim.forward()  # MuJoCo's warning counters keep the record
+        return failure
 
     def _unsafe(self) -> tuple[bool, str]:
         q, v = self.sim.q, self.sim.v

@@ -7,11 +7,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
+from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import HybridForcePositionTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
+from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
-__all__ = ["KukaForceEnv"]
+__all__ = ["KukaForceEnv", "max_desired_force"]
 
 #: Table top height [m] and centre of its top face.
 TABLE_HEIGHT = 0.25
@@ -24,6 +26,18 @@ DOWN_POSTURE = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 0.8, 0.0])
 #: Desired force per preset [N]. Under the paper's 1.5 N m bound 2 N still holds and 3 N saturates
 #: joint 2 (the contact point is ~0.6 m from its axis and the other tasks need torque too).
 DESIRED_FORCE = {"paper": 1.0, "real": 10.0}
+
+
+def max_desired_force(robot: str, preset: str, target: np.ndarray) -> float:
+    """Largest ``desired_force`` [N]: what joint 2's torque bound can push at the target.
+
+    A vertical force ``f`` at the contact point loads joint 2 (a horizontal axis through the
+    base's vertical axis) with ``f r``, ``r`` the horizontal distance of the point from the base
+    axis; the bound is ``tau_max_2 / r``. Gravity and the other tasks need torque too, so a force
+    near the bound may still saturate (under ``paper``, 1.5 N m at r = 0.6 m: 2.5 N; 3 N saturates).
+    """
+    tau_max = get_robot(robot).limits(preset).tau_max[1]
+    return float(tau_max / max(float(np.linalg.norm(target)), 1e-3))
 
 
 class KukaForceEnv(GHCEnv):
@@ -86,19 +100,35 @@ class KukaForceEnv(GHCEnv):
     ) -> None:
         # Default preset "real" (see the class docstring): a force task is about contact under gravity.
         kwargs.setdefault("preset", "real")
-        preset = kwargs["preset"]
-        self.desired_force = float(DESIRED_FORCE.get(preset, 2.0) if desired_force is None else desired_force)
-        if not self.desired_force > 0:
-            raise ValueError(f"desired_force must be positive [N], got {desired_force!r}")
-        self.contact_threshold = float(contact_threshold)
-        self.reward_weights = np.array(reward_weights, dtype=float)
-        if self.reward_weights.shape != (3,) or np.any(self.reward_weights < 0):
-            raise ValueError("reward_weights must be 3 non-negative numbers")
-        xy = np.array(target, dtype=float)
-        if xy.shape != (2,) or np.any(np.abs(xy - TABLE_CENTER) > TABLE_HALF_SIZE):
-            raise ValueError(f"target must be (x, y) on the table {TABLE_CENTER} +- {TABLE_HALF_SIZE}")
+        preset = check_choice("preset", kwargs["preset"], sorted(PRESETS))
+        robot = check_choice("robot", kwargs.get("robot", "kuka_lwr4"), sorted(ROBOTS))
+        xy = check_vector("target", target, 2, unit="m")
+        if np.any(np.abs(xy - TABLE_CENTER) > TABLE_HALF_SIZE):
+            raise ValueError(
+                f"target must be (x, y) on the table, {TABLE_CENTER} +- {TABLE_HALF_SIZE} m, got {target!r}"
+            )
         self.target_xy = xy
-        parse_hierarchy(initial_hierarchy, 3)
+        force = DESIRED_FORCE[preset] if desired_force is None else desired_force
+        self.desired_force = check_real("desired_force", force, low=0.0, low_open=True, unit="N")
+        f_max = max_desired_force(robot, preset, xy)
+        if self.desired_force > f_max:
+            raise ValueError(
+                f"desired_force must be at most {f_max:.4g} N for robot={robot!r}, preset={preset!r} and "
+                f"target={tuple(target)!r} (joint 2's torque bound over the contact point's distance "
+                f"from its axis), got {desired_force!r}"
+            )
+        self.contact_threshold = check_real(
+            "contact_threshold", contact_threshold, low=0.0, low_open=True, unit="N"
+        )
+        if self.contact_threshold >= self.desired_force:
+            raise ValueError(
+                f"contact_threshold must be below desired_force ({self.desired_force:g} N), "
+                f"got {contact_threshold!r}"
+            )
+        self.reward_weights = check_vector("reward_weights", reward_weights, 3, low=0.0)
+        if not self.reward_weights.sum() > 0:
+            raise ValueError(f"reward_weights must not all be 0, got {reward_weights!r}")
+        check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '2>1>3'")
         self.initial_hierarchy = initial_hierarchy
         self.measured_force = 0.0
         self._own_kwargs = dict(
@@ -109,9 +139,20 @@ class KukaForceEnv(GHCEnv):
             initial_hierarchy=initial_hierarchy,
         )
         super().__init__(**kwargs)
+        self._check_hierarchy("initial_hierarchy", initial_hierarchy)
 
     def _pickle_kwargs(self) -> dict[str, Any]:
         return self._own_kwargs
+
+    def _worst_step_reward(self) -> float:
+        return -10.0 * float(self.reward_weights.sum())
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"measured_force": self.measured_force, "wrench": getattr(self, "_wrench", np.zeros(3))}
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        self.measured_force = float(state["measured_force"])
+        self._wrench = np.array(state["wrench"], dtype=float)
 
     def _scene_builder(self):
         def build(spec: mujoco.MjSpec) -> None:
@@ -140,11 +181,12 @@ class KukaForceEnv(GHCEnv):
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
         alpha0 = self._reset_hierarchy(options, self.initial_hierarchy)
         q0 = START_POSTURE[: self.robot.n_joints] + rng.uniform(-0.02, 0.02, self.robot.n_joints)
-        self.sim.reset(q0)
-        self._elbow_task.set_target(self.sim.site_position(self.robot.elbow_site))
         self._ee_task.reset()
         self.measured_force = 0.0
         return q0, alpha0
+
+    def _after_reset(self) -> None:
+        self._elbow_task.set_target(self.sim.site_position(self.robot.elbow_site))  # held where it starts
 
     def _before_tick(self) -> None:
         self._wrench = self.sim.contact_force("tool_tip")  # force of the table on the robot

@@ -8,8 +8,14 @@ import numpy as np
 
 from ghc_gym.controller import TRACKING_GAINS, FramePositionTask, Task
 from ghc_gym.envs.priority_switch import KukaPrioritySwitchEnv
+from ghc_gym.envs.validation import check_real, check_vector
 
 __all__ = ["KukaLemniscateEnv", "lemniscate"]
+
+#: Largest half-width of the lemniscate [m] (the arm reaches about 1.2 m).
+MAX_SIZE = 1.0
+#: Fewest control ticks per orbit (a faster figure is aliased by the control rate).
+MIN_TICKS_PER_ORBIT = 100
 
 
 def lemniscate(
@@ -78,18 +84,25 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
         error_scales: tuple[float, float, float] = (0.02, 0.1, 1.0),
         **kwargs: Any,
     ) -> None:
-        self.center = np.array(center, dtype=float)
-        if self.center.shape != (3,):
-            raise ValueError(f"center must be a 3-vector [m], got {center!r}")
-        if not size > 0 or not period > 0:
-            raise ValueError("size [m] and period [s] must be positive")
-        self.size = float(size)
-        self.period = float(period)
+        self.center = check_vector("center", center, 3, unit="m")
+        self.size = check_real("size", size, low=0.0, low_open=True, high=MAX_SIZE, unit="m")
+        self.period = check_real("period", period, low=0.0, low_open=True, unit="s")
         self._lemniscate_kwargs = dict(center=tuple(center), size=size, period=period)
         super().__init__(error_scales=error_scales, **kwargs)
+        if self.period < MIN_TICKS_PER_ORBIT * self.sim.dt:
+            raise ValueError(
+                f"period must span at least {MIN_TICKS_PER_ORBIT} control ticks "
+                f"({MIN_TICKS_PER_ORBIT * self.sim.dt:g} s at timestep {self.sim.dt:g} s), got {period!r}"
+            )
 
     def _pickle_kwargs(self) -> dict[str, Any]:
         return {**super()._pickle_kwargs(), **self._lemniscate_kwargs}
+
+    def _settable_targets(self) -> dict[str, int]:
+        """The end-effector target follows the lemniscate: only elbow and posture may be set."""
+        targets = super()._settable_targets()
+        del targets["ee"]
+        return targets
 
     def _make_tasks(self) -> list[Task]:
         tasks = super()._make_tasks()

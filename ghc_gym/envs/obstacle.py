@@ -7,14 +7,20 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
+from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import DistanceTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
 
 __all__ = ["KukaObstacleEnv"]
 
 OBSTACLE_RADIUS = 0.08
 TOOL_RADIUS = 0.01
+#: Largest sweep amplitude [m] and safe distance [m] (the arm reaches about 1.2 m).
+MAX_AMPLITUDE = 2.0
+MAX_SAFE_DISTANCE = 1.0
+#: Fewest control ticks per sweep period.
+MIN_TICKS_PER_PERIOD = 100
 
 
 class KukaObstacleEnv(GHCEnv):
@@ -67,18 +73,24 @@ class KukaObstacleEnv(GHCEnv):
         initial_hierarchy: str = "2>1>3",
         **kwargs: Any,
     ) -> None:
-        if obstacle not in ("random", "fixed"):
-            raise ValueError(f"obstacle must be 'random' or 'fixed', got {obstacle!r}")
-        for label, value in (("amplitude", amplitude), ("period", period), ("safe_distance", safe_distance)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{label} must be positive, got {value!r}")
-        self.obstacle_mode = obstacle
-        self.amplitude = float(amplitude)
-        self.period = float(period)
-        self.safe_distance = float(safe_distance)
-        self.collision_penalty = float(collision_penalty)
-        self.reward_weights = np.array(reward_weights, dtype=float)
-        parse_hierarchy(initial_hierarchy, 3)
+        self.obstacle_mode = check_choice("obstacle", obstacle, ("random", "fixed"))
+        self.amplitude = check_real(
+            "amplitude", amplitude, low=0.0, low_open=True, high=MAX_AMPLITUDE, unit="m"
+        )
+        self.period = check_real("period", period, low=0.0, low_open=True, unit="s")
+        self.safe_distance = check_real(
+            "safe_distance",
+            safe_distance,
+            low=OBSTACLE_RADIUS + TOOL_RADIUS,
+            low_open=True,
+            high=MAX_SAFE_DISTANCE,
+            unit="m (more than the sphere's and the tool's radii: less lets the tool in)",
+        )
+        self.collision_penalty = check_real("collision_penalty", collision_penalty, low=0.0)
+        self.reward_weights = check_vector("reward_weights", reward_weights, 2, low=0.0)
+        if not self.reward_weights.sum() > 0:
+            raise ValueError(f"reward_weights must not all be 0, got {reward_weights!r}")
+        check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '2>1>3'")
         self.initial_hierarchy = initial_hierarchy
         self._center = np.array([0.45, 0.0, 0.55])
         self._axis = np.array([0.0, 1.0, 0.0])
@@ -94,9 +106,34 @@ class KukaObstacleEnv(GHCEnv):
         )
         super().__init__(**kwargs)
         self._mocap = self.sim.model.body("obstacle").mocapid[0]
+        self._check_hierarchy("initial_hierarchy", initial_hierarchy)
+        if self.period < MIN_TICKS_PER_PERIOD * self.sim.dt:
+            raise ValueError(
+                f"period must span at least {MIN_TICKS_PER_PERIOD} control ticks "
+                f"({MIN_TICKS_PER_PERIOD * self.sim.dt:g} s at timestep {self.sim.dt:g} s), got {period!r}"
+            )
 
     def _pickle_kwargs(self) -> dict[str, Any]:
         return self._own_kwargs
+
+    def _worst_step_reward(self) -> float:
+        return -10.0 * float(self.reward_weights.sum()) - self.collision_penalty
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {
+            "center": self._center,
+            "axis": self._axis,
+            "phase": self._phase,
+            "collisions": getattr(self, "_collisions", 0),
+            "last_hit": getattr(self, "_last_hit", False),
+        }
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        self._center = np.array(state["center"], dtype=float)
+        self._axis = np.array(state["axis"], dtype=float)
+        self._phase = float(state["phase"])
+        self._collisions = int(state["collisions"])
+        self._last_hit = bool(state["last_hit"])
 
     def _scene_builder(self):
         def build(spec: mujoco.MjSpec) -> None:

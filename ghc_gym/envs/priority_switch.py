@@ -8,6 +8,7 @@ import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.validation import check_choice, check_mapping, check_real, check_string, check_vector
 from ghc_gym.scenarios import PAPER_EE_TARGET, PAPER_ELBOW_DIRECTION, elbow_on_sphere
 from ghc_gym.schedules import PAPER_SCHEDULE
 
@@ -75,15 +76,12 @@ class KukaPrioritySwitchEnv(GHCEnv):
         initial_hierarchy: str = "1>2>3",
         **kwargs: Any,
     ) -> None:
-        if targets not in ("random", "paper"):
-            raise ValueError(f"targets must be 'random' or 'paper', got {targets!r}")
-        if not np.isfinite(phase_duration) or phase_duration <= 0:
-            raise ValueError(f"phase_duration must be positive [s], got {phase_duration!r}")
-        scales = np.array(error_scales, dtype=float)
-        if scales.shape != (3,) or np.any(scales <= 0):
-            raise ValueError(f"error_scales must be 3 positive numbers, got {error_scales!r}")
+        check_choice("targets", targets, ("random", "paper"))
+        phase_duration = check_real("phase_duration", phase_duration, low=0.0, low_open=True, unit="s")
+        scales = check_vector("error_scales", error_scales, 3, low=0.0, low_open=True)
+        check_string("phase_hierarchies", phase_hierarchies, "'random' or hierarchies joined by '=>'")
         self.targets_mode = targets
-        self.phase_duration = float(phase_duration)
+        self.phase_duration = phase_duration
         self.phase_hierarchies = phase_hierarchies
         if phase_hierarchies == "random":
             self._phase_list = None
@@ -92,9 +90,15 @@ class KukaPrioritySwitchEnv(GHCEnv):
             self._phase_list = [p.strip() for p in phase_hierarchies.split("=>")]
             self._n_phases = len(self._phase_list)
             for p in self._phase_list:
-                parse_hierarchy(p, 3)  # validates
+                try:
+                    parse_hierarchy(p, 3)
+                except ValueError as exc:
+                    raise ValueError(
+                        f"phase_hierarchies must be 'random' or hierarchies of tasks 1..3 joined by '=>', "
+                        f"got {phase_hierarchies!r}: phase {p!r}: {exc}"
+                    ) from None
         self.error_scales = scales
-        parse_hierarchy(initial_hierarchy, 3)
+        check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '1>2>3'")
         self.initial_hierarchy = initial_hierarchy
         self._weights = np.tile(phase_weights("1>2>3"), (self._n_phases, 1))
         self._own_kwargs = dict(
@@ -105,10 +109,26 @@ class KukaPrioritySwitchEnv(GHCEnv):
             initial_hierarchy=initial_hierarchy,
         )
         super().__init__(**kwargs)
+        self._check_hierarchy("initial_hierarchy", initial_hierarchy)
+        if self.phase_duration < self.dt:
+            raise ValueError(
+                f"phase_duration must be at least one env step (control_substeps * timestep = "
+                f"{self.dt:g} s), got {phase_duration!r}"
+            )
 
     # ------------------------------------------------------------------ hooks
     def _pickle_kwargs(self) -> dict[str, Any]:
         return self._own_kwargs
+
+    def _settable_targets(self) -> dict[str, int]:
+        """Targets that ``reset(options={"targets": ...})`` may set, with their sizes."""
+        return {"ee": 3, "elbow": 3, "posture": self.robot.n_joints}
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"weights": self._weights}
+
+    def _set_extra_state(self, state: dict[str, Any]) -> None:
+        self._weights = np.array(state["weights"], dtype=float)
 
     def _make_tasks(self) -> list[Task]:
         spec = self.robot
@@ -157,7 +177,9 @@ class KukaPrioritySwitchEnv(GHCEnv):
         self, rng: np.random.Generator, options: dict[str, Any]
     ) -> tuple[np.ndarray, np.ndarray]:
         targets = self._draw_targets(rng)
-        targets.update({k: np.asarray(v, dtype=float) for k, v in options.pop("targets", {}).items()})
+        sizes = self._settable_targets()
+        given = check_mapping("options['targets']", options.pop("targets", None), sizes)
+        targets.update({k: check_vector(f"options['targets'][{k!r}]", v, sizes[k]) for k, v in given.items()})
         self._ee_task.set_target(targets["ee"])
         self._elbow_task.set_target(targets["elbow"])
         self._posture_task.set_target(targets["posture"])
