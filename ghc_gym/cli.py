@@ -169,7 +169,47 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.add_argument("--strict", action="store_true", help="exit with status 1 when a check fails")
     rep.set_defaults(func=_reproduce)
+
+    from ghc_gym.training.evaluate import add_evaluate_arguments
+    from ghc_gym.training.train import add_train_arguments
+
+    train = sub.add_parser(
+        "train",
+        help="train a priority policy: PPO, SAC, TD3, DQN (discrete hierarchies) or CMA-ES",
+        description="Train an agent whose actions are the task priorities; see the README's RL section.",
+    )
+    add_train_arguments(train).set_defaults(func=_train)
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="evaluate policies (trained, scripted, fixed, schedules) on the same seeded episodes",
+        description="Evaluate policies on one env over the same seeded episodes: table, files, figures.",
+    )
+    add_evaluate_arguments(evaluate).set_defaults(func=_evaluate)
+    curves = sub.add_parser("curves", help="learning curves (mean +- std over seeds) from training logs")
+    curves.add_argument("--log-folder", default="logs", help="the runs' folder (default: %(default)s)")
+    curves.add_argument("--out", default=None, help="output folder (default: the log folder)")
+    curves.set_defaults(func=_curves)
     return parser
+
+
+def _train(args: argparse.Namespace) -> int:
+    from ghc_gym.training.train import run
+
+    return run(args)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from ghc_gym.training.evaluate import run
+
+    return run(args)
+
+
+def _curves(args: argparse.Namespace) -> int:
+    from ghc_gym.training.curves import plot_learning_curves
+
+    for path in plot_learning_curves(args.log_folder, args.out):
+        print(f"wrote {path}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

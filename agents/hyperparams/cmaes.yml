@@ -1,0 +1,29 @@
+# CMA-ES over priority profiles (ghc-gym train --algo cmaes; not an rl-baselines3-zoo algorithm).
+# Each priority parameter is a sigmoid of n_basis Gaussian RBFs over episode time. One generation
+# costs population * episodes episodes; n_envs processes evaluate candidates in parallel;
+# n_timesteps caps the env steps of the whole search.
+ghc_gym/KukaObstacle-v0: &cmaes
+  n_envs: 2
+  n_timesteps: !!float 1e7
+  env_kwargs: {}
+  n_basis: 8
+  population: 12
+  generations: 40
+  episodes: 3
+  sigma0: 2.0
+
+ghc_gym/KukaPrioritySwitch-v0:
+  <<: *cmaes
+  n_basis: 10
+  env_kwargs:
+    targets: paper
+
+ghc_gym/KukaLemniscate-v0:
+  <<: *cmaes
+  n_basis: 10
+  env_kwargs:
+    targets: paper
+
+ghc_gym/KukaForce-v0:
+  <<: *cmaes
+  n_basis: 5

@@ -1,0 +1,33 @@
+# SAC on the ghc_gym envs, in rl-baselines3-zoo's format (keys: env ids).
+# 50 Hz policy: gamma 0.99 (~2 s horizon); normalized observations and rewards.
+ghc_gym/KukaObstacle-v0: &sac
+  n_envs: 1
+  n_timesteps: !!float 5e5
+  policy: MlpPolicy
+  normalize:
+    norm_obs: true
+    norm_reward: true
+  env_kwargs: {}
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  learning_starts: 5000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [256, 256]
+
+ghc_gym/KukaPrioritySwitch-v0:
+  <<: *sac
+  n_timesteps: !!float 1e6
+
+ghc_gym/KukaLemniscate-v0:
+  <<: *sac
+  n_timesteps: !!float 1e6
+
+ghc_gym/KukaForce-v0:
+  <<: *sac
+  n_timesteps: !!float 3e5

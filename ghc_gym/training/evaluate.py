@@ -1,0 +1,335 @@
+"""Evaluate policies on one env over the same seeded episodes: a table, CSV/JSON/Markdown, figures.
+
+Every policy (see :mod:`ghc_gym.training.policies` for the specs) plays the episodes reset with
+seeds ``seed, seed + 1, ..., seed + episodes - 1``. A spec may stand for several policies (a glob
+over training runs, one per training seed): the return is then the mean over them of their mean
+over the episodes, with the std across them and the std over all episodes. Every entry is a
+deterministic function of the policies and seeds (no wall times), so the same evaluation gives
+the same table.
+
+Columns: ``return`` (mean, ``std_seeds`` across training seeds, ``std_episodes``); per task the
+mean error norm over the episode's steps [m or rad]; ``limit_activity``, the fraction of steps in
+which a joint bound was active; ``jerk``, the joint-jerk integral
+``sum_k ||q''_k - q''_{k-1}||_1`` at the policy rate [rad/s^2]; ``fallbacks``, steps in which a QP
+failed; ``length``, steps per episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ghc_gym.training.config import parse_kwargs
+from ghc_gym.training.policies import load_policies
+
+__all__ = ["add_evaluate_arguments", "evaluate", "main", "run_episode"]
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | None, **extra: Any) -> gym.Env:
+    """``gym.make`` with an optional episode-length limit."""
+    import ghc_gym  # noqa: F401
+
+    kwargs = {**env_kwargs, **extra}
+    if max_episode_steps:
+        kwargs["max_episode_steps"] = int(max_episode_steps)
+    return gym.make(env_id, **kwargs)
+
+
+def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, frames: list | None = None):
+    """One episode of ``policy`` from ``env.reset(seed=seed)``.
+
+    Args:
+        env: the env (wrapped as the policy needs).
+        policy: anything with ``predict``; a ``reset(seed)`` method is called first if it has one.
+        seed: the reset seed.
+        record: keep the time series (time, priorities, task errors) for figures.
+        frames: if given, rendered frames are appended (the env needs ``render_mode="rgb_array"``).
+
+    Returns:
+        ``(metrics, series)``; ``series`` is None unless ``record``.
+    """
+    if hasattr(policy, "reset"):
+        policy.reset(seed)
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    names = list(base.task_names)
+    total, steps, limits, fallbacks, jerk = 0.0, 0, 0, 0, 0.0
+    errors = np.zeros(len(names))
+    qdd_prev = None
+    series: dict[str, list] = {"time": [], "alpha": [], "errors": []}
+    if frames is not None:
+        frames.append(env.render())
+    episode_start = np.ones(1, dtype=bool)
+    state = None
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        episode_start = np.zeros(1, dtype=bool)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += float(reward)
+        steps += 1
+        errors += [info["task_errors"][n] for n in names]
+        limits += bool(info["active_limits"])
+        fallbacks += bool(info["fallback"])
+        qdd = base.sim.qacc
+        if qdd_prev is not None:
+            jerk += float(np.abs(qdd - qdd_prev).sum())
+        qdd_prev = qdd
+        if record:
+            series["time"].append(info["time"])
+            series["alpha"].append(np.asarray(info["alpha"]).ravel())
+            series["errors"].append([info["task_errors"][n] for n in names])
+        if frames is not None:
+            frames.append(env.render())
+        if terminated or truncated:
+            break
+    metrics = {
+        "return": total,
+        **{f"error_{n}": float(e / steps) for n, e in zip(names, errors, strict=True)},
+        "limit_activity": limits / steps,
+        "jerk": jerk,
+        "fallbacks": fallbacks,
+        "length": steps,
+    }
+    return metrics, ({k: np.array(v) for k, v in series.items()} if record else None)
+
+
+def _summarize(label: str, per_policy: list[list[dict[str, float]]]) -> dict[str, Any]:
+    returns = np.array([[m["return"] for m in eps] for eps in per_policy])
+    row: dict[str, Any] = {
+        "policy": label,
+        "seeds": len(per_policy),
+        "episodes": int(returns.size),
+        "return": float(returns.mean(axis=1).mean()),
+        "return_std_seeds": float(returns.mean(axis=1).std()),
+        "return_std_episodes": float(returns.std()),
+    }
+    for key in per_policy[0][0]:
+        if key != "return":
+            row[key] = float(np.mean([m[key] for eps in per_policy for m in eps]))
+    return row
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def format_table(rows: list[dict[str, Any]], markdown: bool = False) -> str:
+    """The rows as a plain-text or Markdown table."""
+    keys = list(rows[0])
+    cells = [[_fmt(r[k]) for k in keys] for r in rows]
+    if markdown:
+        lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+        return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in cells]) + "\n"
+    widths = [max(len(k), *(len(c[i]) for c in cells)) for i, k in enumerate(keys)]
+    lines = ["  ".join(k.rjust(w) for k, w in zip(keys, widths, strict=True))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in cells]
+    return "\n".join(lines) + "\n"
+
+
+def _slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", label).strip("_")[:60] or "policy"
+
+
+def _unit(name: str) -> str:
+    return "rad" if name == "posture" else "m"
+
+
+def plot_episode(series: dict[str, np.ndarray], task_names: Sequence[str], title: str, path: Path) -> None:
+    """Figure of one episode: the priorities over time and the task errors."""
+    from ghc_gym.experiments.plotting import pyplot, save
+
+    plt = pyplot()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nt = len(task_names)
+    fig, (ax_a, ax_e) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    t = series["time"]
+    alpha = series["alpha"].reshape(len(t), nt, nt)
+    for i in range(nt):
+        for j in range(nt):
+            if i < j or (i == j and np.any(alpha[:, i, i] > 0)):
+                label = f"alpha[{task_names[i]},{task_names[j]}]" if i != j else f"deleted {task_names[i]}"
+                ax_a.plot(t, alpha[:, i, j], label=label)
+    ax_a.set_ylabel("priority alpha_ij [-]")
+    ax_a.set_ylim(-0.05, 1.05)
+    ax_a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax_a.set_title(title)
+    for k, name in enumerate(task_names):
+        ax_e.semilogy(t, np.maximum(series["errors"][:, k], 1e-9), label=f"{name} [{_unit(name)}]")
+    ax_e.set_xlabel("time since reset [s]")
+    ax_e.set_ylabel("task error norm [m or rad]")
+    ax_e.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    save(fig, path)
+
+
+def write_video(frames: list[np.ndarray], path: Path, fps: int) -> Path:
+    """Write frames as MP4 (imageio with ffmpeg), else as GIF; return the file written."""
+    try:
+        import imageio.v2 as imageio
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError('--video needs imageio: pip install "ghc-gym[video]"') from exc
+    try:
+        imageio.mimsave(path.with_suffix(".mp4"), frames, fps=fps, macro_block_size=1)
+        return path.with_suffix(".mp4")
+    except Exception:  # no ffmpeg backend: fall back to GIF
+        imageio.mimsave(path.with_suffix(".gif"), frames, duration=1.0 / fps)
+        return path.with_suffix(".gif")
+
+
+def evaluate(
+    specs: Sequence[str],
+    env_id: str,
+    env_kwargs: dict[str, Any] | None = None,
+    episodes: int = 10,
+    seed: int = 0,
+    max_episode_steps: int | None = None,
+    out: str | Path | None = None,
+    figures: bool = True,
+    video: bool = False,
+    verbose: bool = True,
+) -> list[dict[str, Any]]:
+    """Evaluate policy specs on the same seeded episodes.
+
+    Args:
+        specs: policy specs (``sb3:PATH``, ``fixed:1>2>3``, ``scripted``, ...).
+        env_id: a ghc_gym env id.
+        env_kwargs: its keyword arguments.
+        episodes: episodes per policy, reset with seeds ``seed .. seed + episodes - 1``.
+        seed: the first seed.
+        max_episode_steps: episode length limit (None: the registered one).
+        out: folder for ``results.csv``, ``results.json``, ``results.md``, ``figures/`` and
+            ``videos/`` (None: nothing written).
+        figures: write a figure of the first episode of each policy.
+        video: write a video of the first episode of each policy.
+        verbose: print the table.
+
+    Returns:
+        One row per spec (see the module docstring for the columns).
+    """
+    env_kwargs = dict(env_kwargs or {})
+    out_dir = Path(out) if out is not None else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    seeds = [seed + k for k in range(episodes)]
+    for index, spec in enumerate(specs):
+        slug = f"{index + 1:02d}_{_slug(spec)}"
+        reference = make_env(env_id, env_kwargs, max_episode_steps)
+        policies = load_policies(spec, reference)
+        per_policy = []
+        for p_index, policy in enumerate(policies):
+            env = make_env(env_id, env_kwargs, max_episode_steps)
+            env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
+            results = []
+            for k, s in enumerate(seeds):
+                first = p_index == 0 and k == 0
+                metrics, series = run_episode(
+                    env, policy, s, record=first and figures and out_dir is not None
+                )
+                results.append(metrics)
+                if series is not None:
+                    plot_episode(
+                        series,
+                        env.unwrapped.task_names,
+                        f"{env_id}, {spec}, seed {s}: return {metrics['return']:.1f}",
+                        out_dir / "figures" / f"{slug}.png",
+                    )
+            env.close()
+            per_policy.append(results)
+            if video and p_index == 0 and out_dir is not None:
+                venv = make_env(env_id, env_kwargs, max_episode_steps, render_mode="rgb_array")
+                venv = policy.wrap_env(venv) if hasattr(policy, "wrap_env") else venv
+                frames: list[np.ndarray] = []
+                run_episode(venv, policy, seeds[0], frames=frames)
+                (out_dir / "videos").mkdir(parents=True, exist_ok=True)
+                written = write_video(frames, out_dir / "videos" / slug, venv.metadata["render_fps"])
+                venv.close()
+                if verbose:
+                    print(f"wrote {written}")
+        reference.close()
+        rows.append(_summarize(spec, per_policy))
+    if verbose:
+        print(format_table(rows), end="")
+    if out_dir is not None:
+        with (out_dir / "results.csv").open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        meta = {
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "seeds": seeds,
+            "max_episode_steps": max_episode_steps,
+            "results": rows,
+        }
+        (out_dir / "results.json").write_text(json.dumps(meta, indent=2))
+        header = (
+            f"# Evaluation on `{env_id}`\n\nSeeds {seeds[0]}..{seeds[-1]}, env kwargs `{env_kwargs}`.\n\n"
+        )
+        (out_dir / "results.md").write_text(header + format_table(rows, markdown=True))
+        if verbose:
+            print(f"wrote {out_dir / 'results.csv'}, results.json, results.md and figures/ in {out_dir}")
+    return rows
+
+
+def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the options of ``ghc-gym evaluate`` to ``parser``."""
+    parser.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        metavar="SPEC",
+        help="sb3:PATH, cmaes:PATH, fixed:1>2>3, alpha:V12,V13,V23, schedule:paper, scripted, random "
+        "(repeatable)",
+    )
+    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v0", help="env id (default: %(default)s)")
+    parser.add_argument("--env-kwargs", default=None, help="env keyword arguments: YAML/JSON mapping or file")
+    parser.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
+    parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--max-episode-steps", type=int, default=None, help="shorter episodes")
+    parser.add_argument("--out", default="evaluation", help="output folder (default: %(default)s)")
+    parser.add_argument("--no-figures", action="store_true", help="no episode figures")
+    parser.add_argument("--video", action="store_true", help="an MP4 (or GIF) of one episode per policy")
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``ghc-gym evaluate`` from parsed arguments."""
+    from ghc_gym.training.train import limit_threads
+
+    limit_threads()
+    if args.episodes < 1:
+        raise SystemExit("--episodes must be >= 1")
+    try:
+        env_kwargs = parse_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        raise SystemExit(f"ghc-gym evaluate: {exc}") from exc
+    evaluate(
+        args.policy,
+        args.env,
+        env_kwargs,
+        episodes=args.episodes,
+        seed=args.seed,
+        max_episode_steps=args.max_episode_steps,
+        out=args.out,
+        figures=not args.no_figures,
+        video=args.video,
+    )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``agents/evaluate.py``."""
+    parser = add_evaluate_arguments(
+        argparse.ArgumentParser(prog="evaluate", description=__doc__.splitlines()[0])
+    )
+    return run(parser.parse_args(argv))
