@@ -359,10 +359,10 @@ class GHCEnv(gym.Env, EzPickle):
             if alpha[k, k] > 0.0 and not self.parametrization.deletable[k]
         ]
         if deleted:
+            deletable = [self.task_names[k] for k in self.parametrization.deletable_tasks]
             raise ValueError(
-                f"{name}={value!r} deletes {deleted}, which cannot be deleted here (posture never; "
-                f"deletable: {[self.task_names[k] for k in self.parametrization.deletable_tasks]}); "
-                "name every non-deletable task in the hierarchy"
+                f"{name} must name every task that cannot be deleted (posture never is; deletable "
+                f"here: {deletable}), got {value!r}, which deletes {deleted}"
             )
         return alpha
 
@@ -714,17 +714,14 @@ class GHCEnv(gym.Env, EzPickle):
     def failure_penalty(self) -> float:
         """Reward of the last step of an episode that ends before its time limit.
 
-        The lowest reward a step can pay times the episode's step limit (``spec.max_episode_steps``,
-        else the registered one): a failed or terminated episode never returns more than one that
-        runs to its limit, so ending early cannot pay.
+        The lowest reward a step can pay times the registered episode limit (``max_episode_steps``
+        of :data:`~ghc_gym.envs.registration.ENV_SPECS`): a failed or terminated episode never
+        returns more than one that runs to that limit, so ending early cannot pay.
         """
         return self._worst_step_reward() * self._episode_limit()
 
     def _episode_limit(self) -> int:
-        """The episode's step limit: the spec's, else the registered one of this class."""
-        spec = getattr(self, "spec", None)
-        if spec is not None and spec.max_episode_steps:
-            return int(spec.max_episode_steps)
+        """The registered step limit of this class (or of the registered class it derives from)."""
         from ghc_gym.envs.registration import ENV_SPECS
 
         for cls in type(self).__mro__:

@@ -216,5 +216,5 @@ def check_mapping(
     if names is not None:
         unknown = sorted(k for k in value if k not in names)
         if unknown:
-            raise ValueError(f"{name} has unknown keys {unknown}; known: {', '.join(names)}")
+            raise ValueError(f"{name} must be {allowed}; unknown keys {unknown}; known: {', '.join(names)}")
     return dict(value)

@@ -35,10 +35,8 @@ class HierarchyActions(gym.ActionWrapper):
             raise ValueError("HierarchyActions needs an env with action_mode='alpha'")
         if not hierarchies:
             raise ValueError("hierarchies must name at least one hierarchy")
-        if transition_time is not None:
-            if not np.isfinite(transition_time) or transition_time < 0:
-                raise ValueError(f"transition_time must be >= 0 [s], got {transition_time!r}")
-            base.transition_time = float(transition_time)
+        if transition_time is not None:  # the env checks it and keeps it for pickled copies
+            base.transition_time = transition_time
         self.hierarchies = list(hierarchies)
         self._actions = [base.encode_action(h) for h in self.hierarchies]
         self.action_space = spaces.Discrete(len(self._actions))

@@ -125,8 +125,8 @@ def record(
     fallback = retried = 0
     pending = 0
     for k in range(n_ticks):
-        _, _, terminated, _, info = env.step(command(env.time))
-        if terminated:
+        _, _, terminated, truncated, info = env.step(command(env.time))
+        if terminated or (truncated and "termination_reason" in info):
             raise ValueError(
                 f"run {name!r} terminated at t = {env.time:.3f} s: {info.get('termination_reason')}"
             )
