@@ -133,8 +133,33 @@ class GHCEnv(gym.Env, EzPickle):
             to ``info``. Off by default because wall times differ between identical runs, and
             Gymnasium's determinism check compares infos; :attr:`last_timing` always has them.
         render_mode: None, ``"human"`` or ``"rgb_array"``.
-        width: frame width [px] for ``"rgb_array"``.
-        height: frame height [px].
+        width: frame width [px] for ``"rgb_array"`` (1 to 8192).
+        height: frame height [px] (1 to 8192).
+        max_fallback_ticks: consecutive control ticks on the safe torque (failed QPs) that an
+            episode tolerates; one more ends it as truncated (default 50, 0 ends it at the first).
+        strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
+
+    **Checks.** Every argument and reset option is checked (:mod:`ghc_gym.envs.validation`): a
+    value of the wrong kind raises ``TypeError``, a value out of range ``ValueError``, each naming
+    the argument, the value and what is allowed. ``timestep`` lies in [1e-5, 0.01] s (the
+    controller runs at the simulation rate), the policy period ``control_substeps * timestep`` is
+    at most 1 s, and a hierarchy (``initial_hierarchy``, ``options["hierarchy"]``) may not delete
+    a task the action cannot delete (posture never is).
+
+    **Failures and the penalty.** An episode ends before its time limit on a failure, truncated
+    (``truncated=True``): more than ``max_fallback_ticks`` consecutive QP failures, an unstable
+    simulation (MuJoCo's ``mjWARN_BADQACC``/``BADQVEL``/``BADQPOS`` counters, read after every
+    tick: MuJoCo then resets its data inside ``mj_step``; the state before that tick is put back
+    and returned) or a non-finite state; and terminated (``terminated=True``) on an unsafe joint
+    state or an env's own condition. Either way ``info["termination_reason"]`` says why and the
+    step's reward is :attr:`failure_penalty`, the lowest reward of one step times the registered
+    episode limit: ending early never pays more than carrying on to the limit.
+
+    **State.** :meth:`get_state` and :meth:`set_state` save and restore everything the next steps
+    depend on (bit-identical continuation); ``reset(options={"qpos": ..., "qvel": ...})`` chooses
+    the start state (checked for shape, finiteness and joint limits; the velocity may exceed its
+    bound). Pickling an env re-runs its constructor (EzPickle): the copy is a new env, not a saved
+    state; use ``set_state`` on it to carry a state over.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -516,7 +541,12 @@ class GHCEnv(gym.Env, EzPickle):
         return (2.0 * params - 1.0).astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Reset the episode (see :class:`gymnasium.Env`). ``options`` are env-specific."""
+        """Reset the episode (see :class:`gymnasium.Env`).
+
+        Options of every env: ``"hierarchy"`` (the priorities at reset), ``"qpos"`` and ``"qvel"``
+        (the start state, ``(n,)`` each, instead of the env's draw; the draw still happens, so
+        the random stream is the same); the envs document theirs. Unknown names raise.
+        """
         if seed is not None:
             check_int("seed", seed, low=0)
         options = check_mapping("options", options)

@@ -79,11 +79,15 @@ class KukaForceEnv(GHCEnv):
     **Action.** As in every ghc_gym env: 5 values (pairwise), 8 (full).
 
     **Episode end.** Truncated after 500 steps (10 s). Terminated on unsafe joint states or a
-    contact force above 20 times the desired force.
+    contact force above 20 times the desired force; truncated early on a failure. An early end
+    pays ``failure_penalty`` = -10 sum(reward_weights) x 500 (-10500 by default).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``desired_force`` [N],
     ``contact_threshold`` [N], ``reward_weights``, ``target`` ((x, y) on the table [m]) and
-    ``initial_hierarchy``.
+    ``initial_hierarchy``. ``desired_force`` must be positive and at most
+    :func:`max_desired_force` (joint 2's torque bound over the contact point's horizontal
+    distance from the base axis: 2.5 N under ``paper`` at the default target);
+    ``contact_threshold`` in (0, desired_force); ``reward_weights`` non-negative, not all 0.
 
     **Version history.** v0: first release.
     """

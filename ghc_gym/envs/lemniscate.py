@@ -67,10 +67,13 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
     end-effector target is the current point of the lemniscate. 54 values; action size 5
     (pairwise).
 
-    **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate.
+    **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate,
+    failures truncate early; an early end pays ``failure_penalty`` = -10 x 2500 = -25000.
 
     **Arguments.** Those of the priority-switching env (``error_scales`` default
-    (0.02, 0.1, 1.0)), plus ``center`` [m], ``size`` [m] and ``period`` [s].
+    (0.02, 0.1, 1.0)), plus ``center`` [m], ``size`` [m] (in (0, 1]) and ``period`` [s] (at
+    least 100 control ticks). Reset targets: ``elbow`` and ``posture`` (the end effector's
+    follows the lemniscate).
 
     **Version history.** v0: first release.
     """

@@ -52,11 +52,15 @@ class KukaObstacleEnv(GHCEnv):
 
     **Action.** Pairwise: 3 pair values + 2 activations = 5; full: 8.
 
-    **Episode end.** Truncated after 1000 steps (20 s); unsafe joint states terminate.
+    **Episode end.** Truncated after 1000 steps (20 s); unsafe joint states terminate, failures
+    truncate early; an early end pays ``failure_penalty`` =
+    -(10 sum(reward_weights) + collision_penalty) x 1000 (-60500 by default).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``obstacle`` ("random" or
     "fixed"), ``amplitude`` [m], ``period`` [s], ``safe_distance`` [m], ``collision_penalty``,
-    ``reward_weights`` and ``initial_hierarchy``.
+    ``reward_weights`` and ``initial_hierarchy``. ``amplitude`` in (0, 2] m, ``period`` at least
+    100 control ticks, ``safe_distance`` in (0.09, 1] m (above the sphere's plus the tool's
+    radius), ``collision_penalty`` >= 0, ``reward_weights`` non-negative, not all 0.
 
     **Version history.** v0: first release.
     """

@@ -56,12 +56,16 @@ class KukaPrioritySwitchEnv(GHCEnv):
     2 activations (ee, elbow) = 5; full 8; without deletion 3 (pairwise) or 6 (full).
 
     **Episode end.** Truncated after 2500 steps (50 s: the paper's five 10 s phases); terminated
-    if a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound.
+    if a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound;
+    truncated early on a failure (see :class:`~ghc_gym.envs.base.GHCEnv`). An early end pays
+    ``failure_penalty`` = -10 (the lowest step reward) x 2500 = -25000.
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``targets``,
     ``phase_duration`` [s], ``phase_hierarchies`` (a ``=>``-separated string, or "random"),
     ``error_scales`` and ``initial_hierarchy`` (the priorities at reset, default ``"1>2>3"``).
-    ``reset(options={"targets": {...}})`` may set any of the targets by name.
+    ``reset(options={"targets": {...}})`` may set any of the targets by name (``ee``, ``elbow``,
+    ``posture``; other names raise). ``phase_duration`` is at least one env step and
+    ``error_scales`` positive.
 
     **Version history.** v0: first release.
     """
