@@ -1,0 +1,310 @@
+"""Training and evaluation tooling: each algorithm trains briefly through the script, then evaluates.
+
+Cost control: 250 Hz control (``timestep=0.004``, ``control_substeps=5``; the policy still acts at
+50 Hz) and episodes of 25 steps; a few hundred training steps per algorithm.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("cma")
+pytest.importorskip("yaml")
+
+import ghc_gym  # noqa: E402, F401
+from ghc_gym.cli import main as cli_main  # noqa: E402
+from ghc_gym.schedules import Schedule, SchedulePolicy  # noqa: E402
+from ghc_gym.training.cmaes import PriorityProfile, ProfilePolicy  # noqa: E402
+from ghc_gym.training.config import load_hyperparams, parse_kwargs, parse_overrides  # noqa: E402
+from ghc_gym.training.curves import collect_curves, plot_learning_curves  # noqa: E402
+from ghc_gym.training.policies import FixedPolicy, ScriptedPolicy, load_policies  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = "{control_substeps: 5, timestep: 0.004}"
+FAST_KW = {"control_substeps": 5, "timestep": 0.004}
+STEPS = 25
+ENV = "ghc_gym/KukaObstacle-v0"
+ENV_ENV = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+
+RUNS = {
+    "ppo": (ENV, ["--n-envs", "2", "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=2"], 256),
+    "sac": (ENV, ["--hyperparams", "learning_starts=50", "batch_size=32"], 150),
+    "dqn": ("ghc_gym/KukaPrioritySwitch-v0", ["--hyperparams", "learning_starts=50", "train_freq=2"], 200),
+    "cmaes": (
+        ENV,
+        ["--n-envs", "1", "--hyperparams", "population=4", "generations=2", "episodes=2", "n_basis=3"],
+        1000,
+    ),
+}
+
+
+def _train(algo, log_folder):
+    env_id, extra, steps = RUNS[algo]
+    cmd = [
+        sys.executable,
+        str(ROOT / "agents" / "train.py"),
+        "--algo", algo, "--env", env_id, "--env-kwargs", FAST, "--seed", "0",
+        "--total-timesteps", str(steps), "--max-episode-steps", str(STEPS),
+        "--eval-freq", "100", "--eval-episodes", "2", "--log-folder", str(log_folder), "--no-progress",
+        "-v", "0", *extra,
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, timeout=300)
+    return log_folder / algo / f"{env_id.split('/')[-1]}_0"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    from concurrent.futures import ThreadPoolExecutor
+
+    log = tmp_path_factory.mktemp("logs")
+    with ThreadPoolExecutor(2) as pool:  # two processes at a time on two cores
+        dirs = dict(zip(RUNS, pool.map(lambda a: _train(a, log), RUNS), strict=True))
+    return log, dirs
+
+
+def _evaluate(env_id, policies, out, episodes=2):
+    args = ["evaluate", "--env", env_id, "--env-kwargs", FAST, "--max-episode-steps", str(STEPS)]
+    args += ["--episodes", str(episodes), "--out", str(out)]
+    for p in policies:
+        args += ["--policy", p]
+    assert cli_main(args) == 0
+    return json.loads((out / "results.json").read_text())["results"]
+
+
+def test_runs_hold_model_statistics_config_and_evaluations(runs):
+    import yaml
+
+    _, dirs = runs
+    for algo in ("ppo", "sac", "dqn"):
+        d = dirs[algo]
+        for name in ("model.zip", "vecnormalize.pkl", "config.yml", "best_model.zip", "evaluations.npz"):
+            assert (d / name).is_file(), (algo, name)
+        assert any((d / "tb").iterdir())
+        config = yaml.safe_load((d / "config.yml").read_text())
+        assert (
+            config["algo"] == algo
+            and config["env_kwargs"] == FAST_KW
+            and config["max_episode_steps"] == STEPS
+        )
+        assert config["hyperparams"]["gamma"] == 0.99
+        evaluations = np.load(d / "evaluations.npz")
+        assert evaluations["results"].shape[1] == 2 and np.all(evaluations["ep_lengths"] == STEPS)
+    assert yaml.safe_load((dirs["ppo"] / "config.yml").read_text())["n_envs"] == 2
+    cm = dirs["cmaes"]
+    summary = json.loads((cm / "best_profile.json").read_text())
+    assert summary["settings"]["population"] == 4 and summary["fitness_seeds"] == [0, 1]
+    assert np.array(summary["profile"]["weights"]).shape == (5, 3)
+    assert len(np.load(cm / "evaluations.npz")["timesteps"]) == 2
+
+
+def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
+    _, dirs = runs
+    specs = [
+        f"sb3:{dirs['ppo']}",
+        f"sb3:{dirs['sac']}/model.zip",
+        f"cmaes:{dirs['cmaes']}",
+        "scripted",
+        "fixed:2>1>3",
+    ]
+    first = _evaluate(ENV, specs, tmp_path / "a")
+    second = _evaluate(ENV, specs, tmp_path / "b")
+    assert first == second  # same policies, same seeds: the same table
+    assert [r["policy"] for r in first] == specs
+    for row in first:
+        assert row["episodes"] == 2 and row["length"] == STEPS and np.isfinite(row["return"])
+        assert row["return"] < 0 and row["return_std_seeds"] == 0.0
+    # The CMA-ES fitness was the mean return over seeds 0 and 1: the evaluation replays it exactly.
+    fitness = json.loads((dirs["cmaes"] / "best_profile.json").read_text())["fitness"]
+    assert first[2]["return"] == pytest.approx(fitness, rel=1e-12)
+    assert (tmp_path / "a" / "results.md").read_text().count("\n|") >= 6
+    assert (
+        (tmp_path / "a" / "results.csv")
+        .read_text()
+        .splitlines()[0]
+        .startswith("policy,seeds,episodes,return")
+    )
+    assert len(list((tmp_path / "a" / "figures").glob("*.png"))) == len(specs)
+
+
+def test_dqn_acts_on_its_hierarchies(runs, tmp_path):
+    _, dirs = runs
+    env_id = "ghc_gym/KukaPrioritySwitch-v0"
+    rows = _evaluate(env_id, [f"sb3:{dirs['dqn']}", "schedule:paper", "scripted"], tmp_path, episodes=1)
+    # In the first phase the paper schedule (3>2>1) and the scripted rule (weights of 3>2>1) agree.
+    assert rows[1]["return"] == pytest.approx(rows[2]["return"], rel=1e-12)
+    env = gym.make(env_id, max_episode_steps=STEPS, **FAST_KW)
+    (policy,) = load_policies(f"sb3:{dirs['dqn']}", env)
+    wrapped = policy.wrap_env(env)
+    assert wrapped.action_space.n == 8 and wrapped.unwrapped.transition_time == 0.1
+    obs, _ = wrapped.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert 0 <= int(action) < 8
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    assert batch.shape == (2,)
+
+
+def test_sb3_policy_matches_a_manual_vecnormalize_rollout(runs):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    _, dirs = runs
+    d = dirs["ppo"]
+    env = gym.make(ENV, max_episode_steps=STEPS, **FAST_KW)
+    (policy,) = load_policies(f"sb3:{d}", env)
+    venv = VecNormalize.load(str(d / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    venv.training = False
+    model = PPO.load(d / "model.zip")
+    venv.seed(3)
+    obs = venv.reset()
+    for _ in range(5):
+        expected, _ = model.predict(obs, deterministic=True)
+        got, _ = policy.predict(venv.get_original_obs())
+        np.testing.assert_allclose(got, expected, rtol=1e-6)
+        obs, *_ = venv.step(expected)
+
+
+@pytest.mark.parametrize("spec", ["scripted", "schedule:paper", "fixed:1>2>3", "alpha:0.8,0.5,0.5"])
+@pytest.mark.parametrize(
+    "env_id", ["ghc_gym/KukaObstacle-v0", "ghc_gym/KukaPrioritySwitch-v0", "ghc_gym/KukaForce-v0"]
+)
+def test_baselines_act_alike_in_a_plain_env_and_under_vecnormalize(env_id, spec):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    kwargs = {**FAST_KW, "phase_duration": 0.2} if "Switch" in env_id else FAST_KW
+    if "Force" in env_id and spec == "schedule:paper":
+        pytest.skip("the paper schedule is for the priority-switching envs")
+    (policy,) = load_policies(spec, gym.make(env_id, **kwargs))
+    plain = gym.make(env_id, **kwargs)
+    obs, _ = plain.reset(seed=1)
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **kwargs)] * 2))
+    venv.seed(1)
+    venv.reset()
+    actions = set()
+    for _ in range(60):
+        a_plain, _ = policy.predict(obs)
+        a_vec, _ = policy.predict(venv.get_original_obs())
+        assert a_vec.shape == (2, *a_plain.shape)
+        np.testing.assert_array_equal(a_vec[0], a_plain)
+        actions.add(tuple(np.round(a_plain, 6)))
+        obs, *_ = plain.step(a_plain)
+        venv.step(a_vec)
+    if spec in ("scripted", "schedule:paper") and "Obstacle" not in env_id:
+        assert len(actions) >= 2  # the hierarchy changed within 1.2 s (0.2 s phases, force switch at 1 s)
+
+
+def test_schedule_policy_from_the_paper_in_the_registered_env():
+    env = gym.make("ghc_gym/KukaPrioritySwitch-v0")
+    policy = SchedulePolicy(Schedule.paper(), env)  # 0.005 s transitions, the env's 0 s: sampled
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    np.testing.assert_allclose(action, env.unwrapped.encode_action("3>2>1"))
+    obs[-1] = 10.0
+    np.testing.assert_allclose(policy.predict(obs)[0], env.unwrapped.encode_action("1>2>3"), atol=1e-6)
+
+
+def test_scripted_rules_read_the_observation():
+    env = gym.make(ENV, obstacle="fixed")
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.scripted_hierarchy(obs) == env.unwrapped.scripted_hierarchy()
+    obs[-2] = 0.1
+    assert ScriptedPolicy(env).predict(obs)[0].tolist() == env.unwrapped.encode_action("1>2>3").tolist()
+    switch = gym.make("ghc_gym/KukaPrioritySwitch-v0").unwrapped
+    assert [switch.scripted_hierarchy(np.r_[w, 0.0, 0.0]) for w in ([1, 0.1, 0.01], [1, 0, 0.1])] == [
+        "1>2>3",
+        "1>3",
+    ]
+
+
+def test_profile_policy_rbf_sigmoid():
+    profile = PriorityProfile(np.array([[0.0, 0.0, 0.0], [2.0, 2.0, 2.0]]), duration=4.0)
+    np.testing.assert_allclose(profile.params(1.3), [0.5, 1 / (1 + np.exp(-2.0))])
+    ramp = PriorityProfile(np.array([[-6.0, 6.0]]), duration=1.0)
+    x = ramp.params(np.array([0.0, 0.5, 1.0]))[:, 0]
+    assert x[0] < 0.01 and x[1] == pytest.approx(0.5) and x[2] > 0.99
+    actions, _ = ProfilePolicy(ramp).predict(np.array([[0.0], [1.0]]))
+    assert actions.shape == (2, 1) and actions[0, 0] < -0.98 and actions[1, 0] > 0.98
+
+
+def test_config_parsing_is_safe_and_zoo_compatible(tmp_path):
+    assert parse_kwargs('{"targets": "paper", "phase_duration": 4}') == {
+        "targets": "paper",
+        "phase_duration": 4,
+    }
+    assert parse_kwargs("{targets: paper}") == {"targets": "paper"}
+    path = tmp_path / "kw.yml"
+    path.write_text("control_substeps: 5\n")
+    assert parse_kwargs(str(path)) == {"control_substeps": 5}
+    with pytest.raises(Exception, match="python"):
+        parse_kwargs("!!python/object/apply:os.system ['true']")
+    with pytest.raises(ValueError, match="mapping"):
+        parse_kwargs("[1, 2]")
+    assert parse_overrides(["n_steps=64", "gamma:0.9", "net=[64, 64]"]) == {
+        "n_steps": 64,
+        "gamma": 0.9,
+        "net": [64, 64],
+    }
+    for algo in ("ppo", "sac", "td3", "dqn"):
+        for env_id in ghc_gym.envs.registration.ENV_SPECS:
+            hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", env_id)
+            assert hp["gamma"] == 0.99 and hp["normalize"] == {"norm_obs": True, "norm_reward": True}
+            assert isinstance(hp["policy_kwargs"], dict) and hp["n_timesteps"] >= 1e5
+
+
+def test_fixed_alpha_policy_is_non_strict():
+    env = gym.make(ENV)
+    policy = FixedPolicy(env, params=[0.8, 0.5, 0.5])
+    env.reset(seed=0)
+    env.step(policy.predict(np.zeros(45))[0])
+    alpha = env.unwrapped.alpha
+    assert alpha[0, 1] == pytest.approx(0.8) and alpha[1, 0] == pytest.approx(0.2)
+    with pytest.raises(ValueError):
+        FixedPolicy(env, params=[1.5, 0, 0])
+
+
+def test_learning_curves_from_the_runs(runs, tmp_path):
+    log, _ = runs
+    curves = collect_curves(log)
+    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"}
+    ((seed, steps, returns),) = curves[ENV]["ppo"]
+    assert seed == 0 and len(steps) == len(returns) >= 1 and np.all(returns < 0)
+    written = plot_learning_curves(log, tmp_path)
+    assert sorted(p.name for p in written) == [
+        "learning_curves_KukaObstacle-v0.png",
+        "learning_curves_KukaPrioritySwitch-v0.png",
+    ]
+
+
+def test_rl_zoo3_trains_with_the_conf_file_unchanged(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    import yaml
+
+    cmd = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV, "--gym-packages", "ghc_gym",
+        "--conf-file", str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "128", "--eval-freq", "-1",
+        "--log-folder", str(tmp_path), "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1",
+        "n_envs:1", "--env-kwargs", "control_substeps:5", "timestep:0.004", "--seed", "0",
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, timeout=300)
+    (run,) = (tmp_path / "ppo").iterdir()
+    name = "ghc_gym-KukaObstacle-v0"
+    assert run.name.startswith(name) and (run / f"{name}.zip").is_file()
+    assert (run / name / "vecnormalize.pkl").is_file()
+
+    class Loader(yaml.SafeLoader):  # the zoo writes its config as an OrderedDict
+        pass
+
+    Loader.add_constructor(
+        "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+        lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)),
+    )
+    config = yaml.load((run / name / "config.yml").read_text(), Loader=Loader)
+    assert config["gamma"] == 0.99 and config["n_envs"] == 1 and config["n_steps"] == 64
+    assert config["normalize"] == {"norm_obs": True, "norm_reward": True, "gamma": 0.99}
+    assert config["policy_kwargs"] == {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}
