@@ -251,7 +251,6 @@ class GHCEnv(gym.Env, EzPickle):
         self._params = np.zeros(self.parametrization.size)
         self._transition_start = 0.0
         self._fallback_run = 0  # consecutive control ticks on the safe torque
-        self._steps = 0  # env steps since the reset
         self._pre_step = (np.empty(self.sim.model.nq), np.empty(self.sim.model.nv))
         self._viewer = None
         EzPickle.__init__(
