@@ -31,7 +31,7 @@ from ghc_gym.controller import (
 )
 from ghc_gym.controller.priorities import transition_alpha
 from ghc_gym.envs.actions import PARAMETRIZATIONS, PriorityParametrization
-from ghc_gym.envs.simulation import SceneBuilder, Simulation
+from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
 from ghc_gym.envs.validation import (
     check_bool,
     check_choice,
@@ -688,10 +688,18 @@ class GHCEnv(gym.Env, EzPickle):
             self.render()
         return obs, float(reward), terminated, bool(failure), info
 
+    def _render_markers(self) -> list[Marker]:
+        """Targets and paths drawn into rendered frames (default: none)."""
+        return []
+
     def render(self):
-        """``"rgb_array"``: an ``(height, width, 3)`` uint8 frame; ``"human"``: a viewer window."""
+        """``"rgb_array"``: an ``(height, width, 3)`` uint8 frame; ``"human"``: a viewer window.
+
+        Frames show the task targets as markers (red: end effector, green: elbow) and the env's
+        paths and safety zones; the markers are not part of the simulated model.
+        """
         if self.render_mode == "rgb_array":
-            return self.sim.render(self.width, self.height)
+            return self.sim.render(self.width, self.height, markers=self._render_markers())
         if self.render_mode == "human":
             import mujoco.viewer
 

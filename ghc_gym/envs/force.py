@@ -10,6 +10,7 @@ import numpy as np
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import HybridForcePositionTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
 from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
@@ -221,6 +222,12 @@ class KukaForceEnv(GHCEnv):
 
     def _extra_info(self) -> dict[str, Any]:
         return {"contact_force": self.measured_force, "in_contact": bool(self._ee_task.in_contact)}
+
+    def _render_markers(self) -> list[Marker]:
+        return [
+            Marker(self._ee_task.target, 0.02, (0.9, 0.1, 0.1, 1.0)),
+            Marker(self._elbow_task.target, 0.025, (0.1, 0.7, 0.2, 1.0)),
+        ]
 
     def _extra_observation(self) -> np.ndarray:
         return np.array(

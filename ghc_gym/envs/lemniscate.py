@@ -8,6 +8,7 @@ import numpy as np
 
 from ghc_gym.controller import TRACKING_GAINS, FramePositionTask, Task
 from ghc_gym.envs.priority_switch import KukaPrioritySwitchEnv
+from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_real, check_vector
 
 __all__ = ["KukaLemniscateEnv", "lemniscate"]
@@ -112,6 +113,11 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
         kp, kd = TRACKING_GAINS
         self._ee_task = FramePositionTask("ee", self.robot.ee_site, self.center, kp=kp, kd=kd)
         return [self._ee_task, *tasks[1:]]
+
+    def _render_markers(self) -> list[Marker]:
+        ts = np.linspace(0.0, self.period, 121)
+        path = np.array([lemniscate(t, self.center, self.size, self.period)[0] for t in ts])
+        return [Marker(path, 0.004, (0.2, 0.4, 0.9, 0.8)), *super()._render_markers()]
 
     def _before_tick(self) -> None:
         self._ee_task.set_target(*lemniscate(self.time, self.center, self.size, self.period))

@@ -10,6 +10,7 @@ import numpy as np
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import DistanceTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
 
 __all__ = ["KukaObstacleEnv"]
@@ -209,6 +210,13 @@ class KukaObstacleEnv(GHCEnv):
 
     def _extra_info(self) -> dict[str, Any]:
         return {"collision": bool(getattr(self, "_last_hit", False)), "obstacle_distance": self._distance()}
+
+    def _render_markers(self) -> list[Marker]:
+        p, _ = self.obstacle_state()
+        return [
+            Marker(self._ee_task.target, 0.025, (0.9, 0.1, 0.1, 1.0)),
+            Marker(p, self.safe_distance, (0.95, 0.6, 0.1, 0.18)),  # the avoidance task's safe distance
+        ]
 
     def _extra_observation(self) -> np.ndarray:
         p, v = self.obstacle_state()

@@ -8,6 +8,7 @@ import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_mapping, check_real, check_string, check_vector
 from ghc_gym.scenarios import PAPER_EE_TARGET, PAPER_ELBOW_DIRECTION, elbow_on_sphere
 from ghc_gym.schedules import PAPER_SCHEDULE
@@ -214,6 +215,12 @@ class KukaPrioritySwitchEnv(GHCEnv):
     def reward_weights(self) -> np.ndarray:
         """Reward weights of the current phase ``(3,)``."""
         return self._weights[self.phase].copy()
+
+    def _render_markers(self) -> list[Marker]:
+        return [
+            Marker(self._ee_task.target, 0.025, (0.9, 0.1, 0.1, 1.0)),
+            Marker(self._elbow_task.target, 0.025, (0.1, 0.7, 0.2, 1.0)),
+        ]
 
     def _extra_observation(self) -> np.ndarray:
         progress = (self.time - self.phase * self.phase_duration) / self.phase_duration

@@ -2,16 +2,36 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from ghc_gym.robots import Preset, RobotSpec, get_preset, get_robot
 
-__all__ = ["Simulation"]
+__all__ = ["Marker", "Simulation"]
 
 SceneBuilder = Callable[[mujoco.MjSpec], None]
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A visual marker drawn into rendered frames only (a renderer scene geom: no physics).
+
+    Attributes:
+        pos: sphere centre [m], or ``(n, 3)`` points of a polyline.
+        size: sphere radius, or polyline width [m].
+        rgba: colour and opacity in [0, 1].
+    """
+
+    pos: np.ndarray
+    size: float
+    rgba: tuple[float, float, float, float]
+
+
+#: Default view: the arm, its workspace and the scene objects (table, obstacle) in frame.
+DEFAULT_VIEW = {"lookat": (-0.05, 0.0, 0.5), "distance": 2.0, "azimuth": 145.0, "elevation": -20.0}
 
 
 def _add_decor(spec: mujoco.MjSpec) -> None:
@@ -29,6 +49,16 @@ def _add_decor(spec: mujoco.MjSpec) -> None:
         conaffinity=0,
     )
     spec.worldbody.add_camera(name="front", pos=[2.2, -1.6, 1.5], xyaxes=[0.6, 0.8, 0.0, -0.3, 0.22, 0.93])
+    # A plain light background for rendered frames (a skybox texture; visual only).
+    spec.add_texture(
+        name="background",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[1.0, 1.0, 1.0],
+        rgb2=[0.9, 0.92, 0.95],
+        width=64,
+        height=64,
+    )
 
 
 class Simulation:
@@ -152,13 +182,56 @@ class Simulation:
             total += world if con.geom2 == gid else -world
         return total
 
-    def render(self, width: int, height: int, camera: str | mujoco.MjvCamera = "front") -> np.ndarray:
-        """An RGB frame ``(height, width, 3)`` uint8 (needs an OpenGL backend, e.g. MUJOCO_GL=egl)."""
+    def render(
+        self,
+        width: int,
+        height: int,
+        camera: str | mujoco.MjvCamera | None = None,
+        markers: Sequence[Marker] = (),
+    ) -> np.ndarray:
+        """An RGB frame ``(height, width, 3)`` uint8 (needs an OpenGL backend, e.g. MUJOCO_GL=egl).
+
+        Args:
+            width: frame width [px].
+            height: frame height [px].
+            camera: a camera name or object; None frames the arm (:data:`DEFAULT_VIEW`).
+            markers: spheres and polylines added to the rendered scene only.
+        """
         if self._renderer is None or (self._renderer.width, self._renderer.height) != (width, height):
             self.close()
             self._renderer = mujoco.Renderer(self.model, height, width)
+        if camera is None:
+            camera = mujoco.MjvCamera()
+            camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+            camera.lookat[:] = DEFAULT_VIEW["lookat"]
+            camera.distance = DEFAULT_VIEW["distance"]
+            camera.azimuth = DEFAULT_VIEW["azimuth"]
+            camera.elevation = DEFAULT_VIEW["elevation"]
         self._renderer.update_scene(self.data, camera)
+        scene = self._renderer.scene
+        for marker in markers:
+            pos = np.asarray(marker.pos, dtype=float)
+            rgba = np.asarray(marker.rgba, dtype=np.float32)
+            if pos.ndim == 1:
+                self._add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, [marker.size] * 3, pos, rgba)
+                continue
+            for a, b in zip(pos[:-1], pos[1:], strict=True):
+                geom = self._add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, [0.0] * 3, a, rgba)
+                if geom is not None:
+                    mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, marker.size, a, b)
         return self._renderer.render()
+
+    @staticmethod
+    def _add_geom(scene: mujoco.MjvScene, kind, size, pos, rgba) -> mujoco.MjvGeom | None:
+        """Append a geom to ``scene`` (None when the scene is full)."""
+        if scene.ngeom >= scene.maxgeom:
+            return None
+        geom = scene.geoms[scene.ngeom]
+        size, pos = np.asarray(size, float), np.asarray(pos, float)
+        mujoco.mjv_initGeom(geom, kind, size, pos, np.eye(3).ravel(), rgba)
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1
+        return geom
 
     def close(self) -> None:
         """Release the renderer."""
