@@ -225,7 +225,7 @@ class KukaForceEnv(GHCEnv):
 
     def _render_markers(self) -> list[Marker]:
         return [
-            Marker(self._ee_task.target, 0.02, (0.9, 0.1, 0.1, 1.0)),
+            Marker(np.array([*self.target_xy, TABLE_HEIGHT + 0.01]), 0.02, (0.9, 0.1, 0.1, 1.0)),
             Marker(self._elbow_task.target, 0.025, (0.1, 0.7, 0.2, 1.0)),
         ]
 
