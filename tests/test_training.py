@@ -36,6 +36,7 @@ ENV_ENV = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
 RUNS = {
     "ppo": (ENV, ["--n-envs", "2", "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=2"], 256),
     "sac": (ENV, ["--hyperparams", "learning_starts=50", "batch_size=32"], 150),
+    "td3": ("ghc_gym/KukaForce-v0", ["--hyperparams", "learning_starts=50", "batch_size=32"], 120),
     "dqn": ("ghc_gym/KukaPrioritySwitch-v0", ["--hyperparams", "learning_starts=50", "train_freq=2"], 200),
     "cmaes": (
         ENV,
@@ -69,8 +70,8 @@ def runs(tmp_path_factory):
     return log, dirs
 
 
-def _evaluate(env_id, policies, out, episodes=2):
-    args = ["evaluate", "--env", env_id, "--env-kwargs", FAST, "--max-episode-steps", str(STEPS)]
+def _evaluate(env_id, policies, out, episodes=2, extra=()):
+    args = ["evaluate", "--env", env_id, "--env-kwargs", FAST, "--max-episode-steps", str(STEPS), *extra]
     args += ["--episodes", str(episodes), "--out", str(out)]
     for p in policies:
         args += ["--policy", p]
@@ -82,7 +83,7 @@ def test_runs_hold_model_statistics_config_and_evaluations(runs):
     import yaml
 
     _, dirs = runs
-    for algo in ("ppo", "sac", "dqn"):
+    for algo in ("ppo", "sac", "td3", "dqn"):
         d = dirs[algo]
         for name in ("model.zip", "vecnormalize.pkl", "config.yml", "best_model.zip", "evaluations.npz"):
             assert (d / name).is_file(), (algo, name)
@@ -136,7 +137,10 @@ def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
 def test_dqn_acts_on_its_hierarchies(runs, tmp_path):
     _, dirs = runs
     env_id = "ghc_gym/KukaPrioritySwitch-v0"
-    rows = _evaluate(env_id, [f"sb3:{dirs['dqn']}", "schedule:paper", "scripted"], tmp_path, episodes=1)
+    specs = [f"sb3:{dirs['dqn']}", "schedule:paper", "scripted"]
+    rows = _evaluate(env_id, specs, tmp_path, episodes=1, extra=["--video"])
+    videos = sorted((tmp_path / "videos").iterdir())
+    assert len(videos) == 3 and all(v.stat().st_size > 1000 for v in videos)
     # In the first phase the paper schedule (3>2>1) and the scripted rule (weights of 3>2>1) agree.
     assert rows[1]["return"] == pytest.approx(rows[2]["return"], rel=1e-12)
     env = gym.make(env_id, max_episode_steps=STEPS, **FAST_KW)
@@ -271,11 +275,12 @@ def test_fixed_alpha_policy_is_non_strict():
 def test_learning_curves_from_the_runs(runs, tmp_path):
     log, _ = runs
     curves = collect_curves(log)
-    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"}
+    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"} and set(curves["ghc_gym/KukaForce-v0"]) == {"td3"}
     ((seed, steps, returns),) = curves[ENV]["ppo"]
     assert seed == 0 and len(steps) == len(returns) >= 1 and np.all(returns < 0)
     written = plot_learning_curves(log, tmp_path)
     assert sorted(p.name for p in written) == [
+        "learning_curves_KukaForce-v0.png",
         "learning_curves_KukaObstacle-v0.png",
         "learning_curves_KukaPrioritySwitch-v0.png",
     ]
