@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ghc_gym.controller._linalg import solve_spd
+from ghc_gym.controller.compiled import COMPILED_SOLVER, CompiledEngine, unsupported_reason
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.limits import JointLimits, VelocityBounds, next_velocity_bounds
 from ghc_gym.controller.model import RobotModel, RobotState
@@ -41,6 +42,9 @@ from ghc_gym.controller.qp import DEFAULT_SOLVER, QPResult, QPSolver, QuadraticP
 from ghc_gym.controller.tasks import Task, TaskTerms
 
 __all__ = ["ControlDiagnostics", "ControlOutput", "Controller"]
+
+#: The engines a controller can run on (see :class:`Controller`).
+ENGINES = ("auto", "compiled", "reference")
 
 _ACTIVE_TOL = 1e-6
 #: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
@@ -75,6 +79,9 @@ class ControlDiagnostics:
         projectors: ``(nt, n, n)`` generalized projectors (GHC only, else None).
         levels: priority levels used (HQP only, else None).
         weights: ``(nt,)`` task weights (weighted QP only, else None).
+        engine: the engine that computed the tick, ``"compiled"`` or ``"reference"``.
+        solver_iterations: iterations of the compiled engine's active-set solver (constraints
+            added and dropped), None on the reference engine.
     """
 
     controller: str
@@ -93,6 +100,8 @@ class ControlDiagnostics:
     projectors: np.ndarray | None = None
     levels: list[list[int]] | None = None
     weights: np.ndarray | None = None
+    engine: str = "reference"
+    solver_iterations: int | None = None
 
 
 @dataclass
@@ -192,7 +201,9 @@ class Controller(ABC):
         tasks: the tasks, in the order of the priority matrix's rows and columns.
         limits: joint limits, or None for none (only the equation of motion).
         dt: control period [s], used by the velocity rows and integrating tasks.
-        solver: qpsolvers backend name.
+        solver: the QP solver: on the compiled engine ``"dual_active_set"`` (its own), on the
+            reference engine any qpsolvers backend name; None for the engine's default
+            (``"dual_active_set"``, resp. ``"piqp"``).
         regularization: ``w_r`` (paper: 0.01), see the module docstring.
         torque_regularization: weight of ``||tau - tau_0||^2``; None uses ``regularization``. With
             0 the GHC cost separates per task, so lower tasks cannot affect higher ones at all.
@@ -200,6 +211,11 @@ class Controller(ABC):
         slack_weight: linear penalty on the limit slacks.
         eps: dependence threshold of Algorithm 1.
         solver_options: extra keyword arguments for the backend.
+        engine: ``"auto"`` (the compiled engine where it supports the controller, its tasks and
+            the solver, the reference engine otherwise), ``"compiled"`` (raises ValueError with
+            the reason if it cannot run) or ``"reference"`` (numpy, any qpsolvers backend). The
+            engine chosen is :attr:`engine`; :attr:`engine_reason` says why the compiled one was
+            not used.
     """
 
     name = "base"
@@ -211,13 +227,14 @@ class Controller(ABC):
         limits: JointLimits | None = None,
         *,
         dt: float = 0.001,
-        solver: str = DEFAULT_SOLVER,
+        solver: str | None = None,
         regularization: float = 0.01,
         torque_regularization: float | None = None,
         damping: float = 1.0,
         slack_weight: float = 1e4,
         eps: float = DEFAULT_EPS,
         solver_options: dict | None = None,
+        engine: str = "auto",
     ) -> None:
         if not isinstance(model, RobotModel):
             raise TypeError(f"model must be a RobotModel, got {type(model).__name__}")
@@ -239,7 +256,12 @@ class Controller(ABC):
         if not np.isfinite(damping) or damping < 0:
             raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
         self.dt = float(dt)
-        self.solver = check_solver(solver)
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+        if solver is not None and not isinstance(solver, str):
+            raise TypeError(f"solver must be a solver name or None, got {solver!r}")
+        if solver_options is not None and not isinstance(solver_options, dict):
+            raise TypeError(f"solver_options must be a dict or None, got {solver_options!r}")
         self.regularization = float(regularization)
         if torque_regularization is None:
             torque_regularization = regularization
@@ -251,6 +273,8 @@ class Controller(ABC):
         self.damping = float(damping)
         self.slack_weight = float(slack_weight)
         self.eps = float(eps)
+        if not math.isfinite(self.eps) or self.eps <= 0.0:
+            raise ValueError(f"eps must be a positive finite number, got {eps!r}")
         self.solver_options = dict(solver_options or {})
         self.task_dims = np.array([t.dim for t in self.tasks], dtype=int)
         self._dims = tuple(self.task_dims.tolist())
@@ -264,6 +288,24 @@ class Controller(ABC):
         self._thresholds: tuple | None = None
         self._valid_alpha = b""
         self._retried = 0  # QPs of the current tick solved only by a second attempt
+        self._compiled: CompiledEngine | None = None
+        reason = "engine='reference' was asked for"
+        if engine != "reference":
+            reason = unsupported_reason(self, solver, self.solver_options)
+            if engine == "compiled" and reason:
+                raise ValueError(f"engine='compiled' cannot run this controller: {reason}")
+        #: Why the compiled engine is not used ("" when it is).
+        self.engine_reason = reason
+        if not reason:
+            self.solver = COMPILED_SOLVER
+            self._compiled = CompiledEngine(self)
+        else:
+            self.solver = check_solver(DEFAULT_SOLVER if solver is None else solver)
+
+    @property
+    def engine(self) -> str:
+        """The engine that computes the ticks: ``"compiled"`` or ``"reference"``."""
+        return "reference" if self._compiled is None else "compiled"
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -323,6 +365,9 @@ class Controller(ABC):
             alpha = validate_alpha(alpha, self.n_tasks)
             self._valid_alpha = alpha.tobytes()  # the same matrix again needs no checks
         contact_torque = self._contact_torque(contact_jacobian, contact_wrench)
+        if self._compiled is not None:
+            contact = None if contact_jacobian is None else contact_torque
+            return self._compiled.output(q, v, alpha, contact, start)
         tick = self._build_tick(q, v, alpha, contact_torque, start)
         state, terms = tick.state, tick.terms
         self._retried = 0

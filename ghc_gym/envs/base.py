@@ -20,6 +20,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from ghc_gym.controller import (
+    COMPILED_SOLVER,
     CONTROLLERS,
     Controller,
     QPSolveError,
@@ -117,7 +118,10 @@ class GHCEnv(gym.Env, EzPickle):
         controller: ``"ghc"``, ``"hqp"`` or ``"weighted"``. The baselines take the same action:
             HQP rounds the priorities to a strict order at 0.5 (non-strict values and partial
             deletion are lost); the weighted QP turns them into task weights.
-        solver: qpsolvers backend name.
+        solver: the controller's QP solver; None (default) for its engine's own (see
+            :class:`~ghc_gym.controller.Controller`): ``"dual_active_set"`` on the compiled engine,
+            ``"piqp"`` on the reference engine. Any other name is a qpsolvers backend and runs the
+            controller on the reference engine.
         control_substeps: control ticks per env step (the policy acts every
             ``control_substeps * timestep`` seconds).
         timestep: simulation and control period [s].
@@ -170,7 +174,7 @@ class GHCEnv(gym.Env, EzPickle):
         robot: str = "kuka_lwr4",
         preset: str = "paper",
         controller: str = "ghc",
-        solver: str = "piqp",
+        solver: str | None = None,
         control_substeps: int = 20,
         timestep: float = 0.001,
         action_mode: str = "alpha",
@@ -192,7 +196,8 @@ class GHCEnv(gym.Env, EzPickle):
         check_choice("robot", robot, sorted(ROBOTS))
         check_choice("preset", preset, sorted(PRESETS))
         check_choice("controller", controller, sorted(CONTROLLERS))
-        check_choice("solver", solver, available_solvers())
+        if solver is not None:
+            check_choice("solver", solver, [COMPILED_SOLVER, *available_solvers()])
         timestep = check_real("timestep", timestep, low=MIN_TIMESTEP, high=MAX_TIMESTEP, unit="s")
         substeps_max = int(MAX_POLICY_PERIOD / timestep + 1e-9)
         control_substeps = check_int("control_substeps", control_substeps, low=1, high=substeps_max)

@@ -1,0 +1,148 @@
+// The Python module ghc_gym.controller._engine: one GHC tick per call.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include "ghc_tick.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using ghc_engine::GHCTick;
+
+using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using MutableVector = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using TaskTuple = std::tuple<int, int, int, std::vector<int>, std::vector<double>, int>;
+
+namespace {
+
+Eigen::VectorXd to_vector(const Vector& a) {
+  return Eigen::Map<const Eigen::VectorXd>(a.data(), static_cast<Eigen::Index>(a.shape(0)));
+}
+
+GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& frame_ids,
+                   const std::vector<TaskTuple>& tasks, bool has_limits, Vector q_min, Vector q_max,
+                   Vector v_max, Vector tau_max, Vector braking_acceleration,
+                   std::tuple<bool, bool, bool> enabled, std::vector<double> settings) {
+  std::vector<ghc_engine::TaskSpec> specs;
+  for (const auto& [kind, frame, dim, axes, constants, offset] : tasks) {
+    if (kind < 0 || kind > 5) throw std::invalid_argument("unknown task kind");
+    ghc_engine::TaskSpec t;
+    t.kind = static_cast<ghc_engine::TaskKind>(kind);
+    t.frame = frame;
+    t.dim = dim;
+    t.axes = axes;
+    t.constants = constants;
+    t.offset = offset;
+    specs.push_back(std::move(t));
+  }
+  ghc_engine::LimitSpec limits;
+  if (has_limits) {
+    limits.q_min = to_vector(q_min);
+    limits.q_max = to_vector(q_max);
+    limits.v_max = to_vector(v_max);
+    limits.tau_max = to_vector(tau_max);
+    limits.braking_acceleration = to_vector(braking_acceleration);
+    std::tie(limits.position, limits.velocity, limits.torque) = enabled;
+  }
+  if (settings.size() != 6) throw std::invalid_argument("settings must have 6 entries");
+  ghc_engine::Settings s;
+  s.dt = settings[0];
+  s.regularization = settings[1];
+  s.torque_regularization = settings[2];
+  s.damping = settings[3];
+  s.slack_weight = settings[4];
+  s.eps = settings[5];
+  return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids,
+                            std::move(specs), has_limits, std::move(limits), s);
+}
+
+}  // namespace
+
+NB_MODULE(_engine, m) {
+  m.doc() = "The compiled GHC control tick of ghc_gym (Pinocchio dynamics, a dual active-set QP).";
+  m.def(
+      "generalized_projectors",
+      [](Matrix jacobian, Matrix alpha, const std::vector<int>& dims, double eps) {
+        const int nt = static_cast<int>(dims.size());
+        if (alpha.shape(0) != static_cast<size_t>(nt) || alpha.shape(1) != static_cast<size_t>(nt)) {
+          throw std::invalid_argument("alpha must be (n_tasks, n_tasks)");
+        }
+        std::vector<int> row_start{0};
+        for (int d : dims) row_start.push_back(row_start.back() + d);
+        if (jacobian.shape(0) != static_cast<size_t>(row_start.back())) {
+          throw std::invalid_argument("jacobian must have sum(dims) rows");
+        }
+        using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+        const Eigen::MatrixXd J = Eigen::Map<const RowMajor>(
+            jacobian.data(), static_cast<Eigen::Index>(jacobian.shape(0)), static_cast<Eigen::Index>(jacobian.shape(1)));
+        const Eigen::MatrixXd a = Eigen::Map<const RowMajor>(alpha.data(), nt, nt);
+        std::vector<Eigen::MatrixXd> out;
+        ghc_engine::generalized_projectors(J, row_start, a, eps, out);
+        const size_t n = jacobian.shape(1);
+        auto* data = new double[nt * n * n];
+        for (int i = 0; i < nt; ++i) {
+          Eigen::Map<RowMajor>(data + i * n * n, n, n) = out[i];
+        }
+        nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+        return nb::ndarray<nb::numpy, double, nb::ndim<3>>(data, {static_cast<size_t>(nt), n, n}, owner);
+      },
+      "jacobian"_a, "alpha"_a, "task_dims"_a, "eps"_a,
+      "The generalized projectors of the compiled engine (Algorithms 1 and 2), (nt, n, n).");
+  nb::class_<GHCTick>(m, "GHCTick")
+      .def("__init__", &make_tick, "model_text"_a, "frame_ids"_a, "tasks"_a, "has_limits"_a, "q_min"_a,
+           "q_max"_a, "v_max"_a, "tau_max"_a, "braking_acceleration"_a, "enabled"_a, "settings"_a)
+      .def(
+          "compute",
+          [](GHCTick& self, Vector q, Vector v, Matrix alpha, MutableVector params, nb::object contact,
+             MutableVector out) {
+            const int n = self.nv();
+            const int nt = self.n_tasks();
+            if (q.shape(0) != static_cast<size_t>(n) || v.shape(0) != static_cast<size_t>(n)) {
+              throw std::invalid_argument("q and v must have one entry per joint");
+            }
+            if (alpha.shape(0) != static_cast<size_t>(nt) || alpha.shape(1) != static_cast<size_t>(nt)) {
+              throw std::invalid_argument("alpha must be (n_tasks, n_tasks)");
+            }
+            if (out.shape(0) != static_cast<size_t>(self.layout().size)) {
+              throw std::invalid_argument("out has the wrong size");
+            }
+            const double* contact_ptr = nullptr;
+            Vector contact_array;
+            if (!contact.is_none()) {
+              contact_array = nb::cast<Vector>(contact);
+              if (contact_array.shape(0) != static_cast<size_t>(n)) {
+                throw std::invalid_argument("contact torque must have one entry per joint");
+              }
+              contact_ptr = contact_array.data();
+            }
+            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+                a(alpha.data(), nt, nt);
+            const auto status = self.compute(to_vector(q), to_vector(v), a, params.data(), contact_ptr,
+                                             out.data());
+            return static_cast<int>(status);
+          },
+          "q"_a, "v"_a, "alpha"_a, "params"_a, "contact_torque"_a.none(), "out"_a,
+          "One tick; returns the status code and fills `out` (see `layout`).")
+      .def_prop_ro("layout",
+                   [](const GHCTick& self) {
+                     const auto& l = self.layout();
+                     nb::dict d;
+                     d["tau"] = l.tau;
+                     d["qdd"] = l.qdd;
+                     d["qdd_task"] = l.qdd_task;
+                     d["slack"] = l.slack;
+                     d["task_errors"] = l.task_errors;
+                     d["acceleration_errors"] = l.acceleration_errors;
+                     d["projectors"] = l.projectors;
+                     d["times"] = l.times;
+                     d["stats"] = l.stats;
+                     d["active"] = l.active;
+                     d["size"] = l.size;
+                     return d;
+                   })
+      .def_prop_ro("nv", &GHCTick::nv)
+      .def_prop_ro("n_tasks", &GHCTick::n_tasks);
+}

@@ -1,0 +1,40 @@
+// A dense strictly convex QP solver: the dual active-set method of Goldfarb and Idnani
+// ("A numerically stable dual method for solving strictly convex quadratic programs",
+// Mathematical Programming 27, 1983), written for the small problems of one control tick.
+#pragma once
+
+#include <Eigen/Dense>
+
+namespace ghc_engine {
+
+enum class QPStatus : int { kOptimal = 0, kInfeasible = 1, kMaxIterations = 2, kNotConvex = 3 };
+
+/// minimise 1/2 x^T P x + c^T x subject to G x <= h, for a symmetric positive definite P.
+class DualActiveSetSolver {
+ public:
+  /// Solves the problem; `x` receives the solution. `G` is (m, k), `h` (m,).
+  QPStatus solve(const Eigen::MatrixXd& P, const Eigen::VectorXd& c, const Eigen::MatrixXd& G,
+                 const Eigen::VectorXd& h, Eigen::VectorXd& x);
+
+  int iterations() const { return iterations_; }
+  /// Number of constraints active at the solution.
+  int n_active() const { return q_; }
+  /// Largest number of iterations (constraint additions and drops) before giving up, per
+  /// constraint and variable.
+  int max_iterations_factor = 10;
+
+ private:
+  void add_constraint(Eigen::Index p);
+  void drop_constraint(Eigen::Index l);
+
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::MatrixXd J_;  // L^-T, then rotated: J^T N = [R; 0] for the active normals N
+  Eigen::MatrixXd R_;  // upper triangular, first q_ columns used
+  Eigen::VectorXd d_, z_, r_, u_, s_;
+  Eigen::VectorXi active_;
+  Eigen::Matrix<bool, Eigen::Dynamic, 1> is_active_;
+  int q_ = 0;
+  int iterations_ = 0;
+};
+
+}  // namespace ghc_engine

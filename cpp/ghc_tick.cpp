@@ -1,0 +1,489 @@
+#include "ghc_tick.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+namespace ghc_engine {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Same constants as ghc_gym/controller/base.py.
+constexpr double kActiveTol = 1e-6;
+constexpr double kTorqueTol = 1e-4;
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Number of parameters of a task kind (targets, measurements, integrator state).
+int n_params(const TaskSpec& t, int n) {
+  switch (t.kind) {
+    case TaskKind::kFramePosition: return 9;
+    case TaskKind::kFrameOrientation: return 15;
+    case TaskKind::kPosture: return n;
+    case TaskKind::kForce: return 3;
+    case TaskKind::kHybridForcePosition: return 7;
+    case TaskKind::kDistance: return 6;
+  }
+  return 0;
+}
+
+// The force task's PI law (ForceTask.commanded_force): advances the integral in place.
+// constants: kp, ki, kd_velocity, integral_limit, wrench_in_dynamics.
+double commanded_force(const double* k, double target, double measured, double& integral, double dt) {
+  const double err = target - measured;
+  const double kp = k[0], ki = k[1], limit = k[3];
+  if (ki > 0.0) {
+    const double bound = limit / ki;
+    integral = std::clamp(integral + err * dt, -bound, bound);
+  }
+  const double feedforward = k[4] != 0.0 ? 0.0 : target;
+  return feedforward + kp * err + ki * integral;
+}
+}  // namespace
+
+GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
+                 std::vector<TaskSpec> tasks, bool has_limits, LimitSpec limits, Settings settings)
+    : dynamics_(model_text, frame_ids),
+      tasks_(std::move(tasks)),
+      has_limits_(has_limits),
+      limits_(std::move(limits)),
+      settings_(settings) {
+  n_ = dynamics_.nv();
+  if (tasks_.empty()) throw std::invalid_argument("tasks must name at least one task");
+  m_ = 0;
+  int offset = 0;
+  for (auto& t : tasks_) {
+    if (t.kind != TaskKind::kPosture && (t.frame < 0 || t.frame >= dynamics_.n_frames())) {
+      throw std::invalid_argument("task frame index out of range");
+    }
+    if (t.kind == TaskKind::kPosture && t.dim != n_) {
+      throw std::invalid_argument("posture task dimension differs from the number of joints");
+    }
+    if (t.dim < 1) throw std::invalid_argument("every task needs at least one row");
+    if (t.offset != offset) throw std::invalid_argument("task parameter offsets are not consecutive");
+    offset += n_params(t, n_);
+    row_start_.push_back(m_);
+    m_ += t.dim;
+  }
+  row_start_.push_back(m_);
+  if (has_limits_) {
+    const auto ok = [&](const VectorXd& x) { return x.size() == n_; };
+    if (!ok(limits_.q_min) || !ok(limits_.q_max) || !ok(limits_.v_max) || !ok(limits_.tau_max) ||
+        !ok(limits_.braking_acceleration)) {
+      throw std::invalid_argument("limits must have one entry per joint");
+    }
+  }
+  const int nt = n_tasks();
+  int at = 0;
+  const auto take = [&](int size) {
+    const int start = at;
+    at += size;
+    return start;
+  };
+  layout_.tau = take(n_);
+  layout_.qdd = take(n_);
+  layout_.qdd_task = take(nt * n_);
+  layout_.slack = take(n_);
+  layout_.task_errors = take(nt);
+  layout_.acceleration_errors = take(nt);
+  layout_.projectors = take(nt * n_ * n_);
+  layout_.times = take(5);
+  layout_.stats = take(3);
+  layout_.active = take(6 * n_);
+  layout_.size = at;
+  jacobian_ = MatrixXd::Zero(m_, n_);
+  target_ = VectorXd::Zero(m_);
+  error_ = VectorXd::Zero(m_);
+  projector_.assign(nt, MatrixXd::Identity(n_, n_));
+  x_task_.assign(nt, MatrixXd::Zero(n_, n_ + 1));
+  upper_is_position_.setConstant(n_, false);
+  lower_is_position_.setConstant(n_, false);
+}
+
+void GHCTick::task_terms(double* params) {
+  const double dt = settings_.dt;
+  const VectorXd& q = q_;
+  const VectorXd& v = v_;
+  for (std::size_t i = 0; i < tasks_.size(); ++i) {
+    TaskSpec& t = tasks_[i];
+    const int row = row_start_[i];
+    const double* k = t.constants.data();
+    double* p = params + t.offset;
+    switch (t.kind) {
+      case TaskKind::kFramePosition: {
+        // constants: kp, kd; params: target (3), velocity (3), acceleration (3).
+        const FrameKinematics& f = dynamics_.frames[t.frame];
+        for (int r = 0; r < t.dim; ++r) {
+          const int a = t.axes[r];
+          const double err = p[a] - f.position[a];
+          jacobian_.row(row + r) = f.jacobian.row(a);
+          error_[row + r] = err;
+          const double acc = p[6 + a] + k[0] * err + k[1] * (p[3 + a] - f.velocity[a]);
+          target_[row + r] = acc - f.jdot_v[a];
+        }
+        break;
+      }
+      case TaskKind::kFrameOrientation: {
+        // constants: kp, kd; params: rotation (9, row-major), angular velocity (3), acceleration (3).
+        const FrameKinematics& f = dynamics_.frames[t.frame];
+        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> target(p);
+        const Eigen::Vector3d err = log3(target * f.rotation.transpose());
+        jacobian_.middleRows(row, 3) = f.jacobian.bottomRows(3);
+        error_.segment<3>(row) = err;
+        for (int r = 0; r < 3; ++r) {
+          const double acc = p[12 + r] + k[0] * err[r] + k[1] * (p[9 + r] - f.velocity[3 + r]);
+          target_[row + r] = acc - f.jdot_v[3 + r];
+        }
+        break;
+      }
+      case TaskKind::kPosture: {
+        // constants: kp, kd; params: target (n).
+        jacobian_.middleRows(row, n_).setIdentity();
+        for (int j = 0; j < n_; ++j) {
+          const double err = p[j] - q[j];
+          error_[row + j] = err;
+          target_[row + j] = k[0] * err - k[1] * v[j];
+        }
+        break;
+      }
+      case TaskKind::kForce: {
+        // constants: direction (3), kp, ki, kd_velocity, integral_limit, wrench_in_dynamics;
+        // params: desired force, measured force, integral (updated).
+        const FrameKinematics& f = dynamics_.frames[t.frame];
+        const Eigen::Map<const Eigen::Vector3d> u(k);
+        jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
+        const double drift = u.dot(f.jdot_v.head<3>());
+        const VectorXd jt = jacobian_.row(row).transpose();
+        const double lam_inv = jt.dot(llt_mass_.solve(jt));  // J M^-1 J^T (eq. 3)
+        const double xd = u.dot(f.velocity.head<3>());
+        const double fc = commanded_force(k + 3, p[0], p[1], p[2], dt);
+        target_[row] = lam_inv * fc - k[5] * xd - drift;
+        error_[row] = p[0] - p[1];
+        break;
+      }
+      case TaskKind::kHybridForcePosition: {
+        // constants: axes (9, rows: two tangents, push direction), kp, kd, then the force
+        // constants kp, ki, kd_velocity, integral_limit, wrench_in_dynamics;
+        // params: target (3), desired force, measured force, integral (updated), in contact.
+        const FrameKinematics& f = dynamics_.frames[t.frame];
+        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> axes(k);
+        const Eigen::Map<const Eigen::Vector3d> target(p);
+        jacobian_.middleRows(row, 3) = axes * f.jacobian.topRows(3);
+        const Eigen::Vector3d drift = axes * f.jdot_v.head<3>();
+        Eigen::Vector3d err = axes * (target - f.position);
+        const Eigen::Vector3d vel = axes * f.velocity.head<3>();
+        Eigen::Vector3d acc = k[9] * err - k[10] * vel;
+        if (p[6] != 0.0) {
+          const VectorXd jt = jacobian_.row(row + 2).transpose();
+          const double lam_inv = jt.dot(llt_mass_.solve(jt));
+          const double fc = commanded_force(k + 11, p[3], p[4], p[5], dt);
+          acc[2] = lam_inv * fc - k[13] * vel[2];
+          err[2] = p[3] - p[4];
+        } else if (dt > 0.0) {
+          p[5] = 0.0;  // no integral wind-up while flying
+        }
+        error_.segment<3>(row) = err;
+        target_.segment<3>(row) = acc - drift;
+        break;
+      }
+      case TaskKind::kDistance: {
+        // constants: safe distance, kp, kd; params: obstacle position (3), velocity (3).
+        const FrameKinematics& f = dynamics_.frames[t.frame];
+        const Eigen::Map<const Eigen::Vector3d> obstacle(p), obstacle_velocity(p + 3);
+        const Eigen::Vector3d rel = f.position - obstacle;
+        const double d = rel.norm();
+        const Eigen::Vector3d u = d > 1e-9 ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
+        jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
+        const double drift = u.dot(f.jdot_v.head<3>());
+        const double d_dot = u.dot(f.velocity.head<3>() - obstacle_velocity);
+        const double gap = std::max(k[0] - d, 0.0);
+        target_[row] = k[1] * gap - k[2] * d_dot - drift;
+        error_[row] = gap;
+        break;
+      }
+    }
+  }
+}
+
+void GHCTick::velocity_bounds(const VectorXd& q, const VectorXd& v) {
+  (void)v;
+  upper_.setConstant(n_, kInf);
+  lower_.setConstant(n_, -kInf);
+  upper_is_position_.setConstant(n_, false);
+  lower_is_position_.setConstant(n_, false);
+  if (!has_limits_) return;
+  const LimitSpec& L = limits_;
+  for (int j = 0; j < n_; ++j) {
+    const double upper_v = L.velocity ? L.v_max[j] : kInf;
+    const double lower_v = L.velocity ? -L.v_max[j] : -kInf;
+    double upper_p = kInf, lower_p = -kInf;
+    if (L.position) {
+      const double two_a = 2.0 * L.braking_acceleration[j];
+      upper_p = std::sqrt(two_a * std::max(L.q_max[j] - q[j], 0.0));
+      lower_p = -std::sqrt(two_a * std::max(q[j] - L.q_min[j], 0.0));
+    }
+    upper_[j] = std::min(upper_v, upper_p);
+    lower_[j] = std::max(lower_v, lower_p);
+    upper_is_position_[j] = upper_p < upper_v;
+    lower_is_position_[j] = lower_p > lower_v;
+  }
+}
+
+void generalized_projectors(const MatrixXd& jacobian, const std::vector<int>& row_start,
+                            const MatrixXd& alpha, double eps, std::vector<MatrixXd>& out) {
+  const int nt = static_cast<int>(alpha.rows());
+  const int n = static_cast<int>(jacobian.cols());
+  std::vector<int> order(nt);
+  MatrixXd basis(n, n);
+  VectorXd w(n);
+  std::vector<double> weight(n);
+  out.resize(nt);
+  for (int i = 0; i < nt; ++i) {
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return alpha(i, a) > alpha(i, b); });
+    int r = 0;
+    for (int j : order) {
+      const double a = alpha(i, j);
+      if (!(a > 0.0) || r >= n) break;
+      for (int row = row_start[j]; row < row_start[j + 1] && r < n; ++row) {
+        w = jacobian.row(row).transpose();
+        for (int b = 0; b < r; ++b) w -= w.dot(basis.col(b)) * basis.col(b);
+        const double norm = w.norm();
+        if (norm > eps) {
+          basis.col(r) = w / norm;
+          weight[r] = a;
+          ++r;
+        }
+      }
+    }
+    MatrixXd& P = out[i];
+    P.setIdentity(n, n);
+    for (int b = 0; b < r; ++b) P.noalias() -= weight[b] * basis.col(b) * basis.col(b).transpose();
+  }
+}
+
+void GHCTick::projectors(const MatrixXd& alpha) {
+  generalized_projectors(jacobian_, row_start_, alpha, settings_.eps, projector_);
+}
+
+TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
+  const int nt = n_tasks();
+  const double w_r = settings_.regularization;
+  const double w_t = settings_.torque_regularization;
+  const double dt = settings_.dt;
+  const MatrixXd& M = dynamics_.mass_matrix;
+  // Per task: D_i = J_i^T J_i + w_r I, b_i = J_i^T y_i - w_r d v; X_i = D_i^-1 [P_i, b_i].
+  MatrixXd W = MatrixXd::Zero(n_, n_);
+  qdd0_.setZero(n_);
+  MatrixXd D(n_, n_);
+  MatrixXd rhs(n_, n_ + 1);
+  for (int i = 0; i < nt; ++i) {
+    const auto Ji = jacobian_.middleRows(row_start_[i], tasks_[i].dim);
+    const auto yi = target_.segment(row_start_[i], tasks_[i].dim);
+    D.noalias() = Ji.transpose() * Ji;
+    D.diagonal().array() += w_r;
+    rhs.leftCols(n_) = projector_[i];
+    rhs.col(n_).noalias() = Ji.transpose() * yi;
+    rhs.col(n_) -= (w_r * settings_.damping) * v;
+    llt_.compute(D);
+    x_task_[i] = llt_.solve(rhs);
+    W.noalias() += projector_[i] * x_task_[i].leftCols(n_);
+    qdd0_.noalias() += projector_[i] * x_task_[i].col(n_);
+  }
+  W = 0.5 * (W + W.transpose()).eval();
+  // W = L L^T: qdd = qdd0 + L xi and the tasks' part of the cost is ||xi||^2.
+  // A pivot (or eigenvalue) below kRankCut times W's largest diagonal entry counts as zero: the
+  // rounding level of W's null directions is ~1e-16 of it, while priorities short of 1 by
+  // 1e-5 still give ~1e-10.
+  constexpr double kRankCut = 1e-12;
+  const double w_scale = W.diagonal().maxCoeff();
+  llt_.compute(W);
+  factor_is_cholesky_ = llt_.info() == Eigen::Success;
+  if (factor_is_cholesky_) {
+    factor_ = llt_.matrixL();
+    const double pivot = factor_.diagonal().minCoeff();
+    factor_is_cholesky_ = pivot * pivot > kRankCut * w_scale;
+  }
+  if (!factor_is_cholesky_) {  // W singular: the reachable accelerations are qdd0 + range(W)
+    eig_.compute(W);
+    const VectorXd& lam = eig_.eigenvalues();
+    const double cut = kRankCut * std::max(w_scale, 0.0);
+    int r = 0;
+    for (int j = 0; j < n_; ++j) r += lam[j] > cut ? 1 : 0;
+    rank_cut_ = cut;
+    factor_.resize(n_, r);
+    int col = 0;
+    for (int j = 0; j < n_; ++j) {
+      if (lam[j] > cut) factor_.col(col++) = eig_.eigenvectors().col(j) * std::sqrt(lam[j]);
+    }
+  }
+  const int r = static_cast<int>(factor_.cols());
+  const int ns = has_limits_ ? n_ : 0;
+  const int k = r + ns;
+  const MatrixXd ML = M * factor_;
+  const VectorXd Mq0 = M * qdd0_;
+  P_.setZero(k, k);
+  P_.topLeftCorner(r, r).noalias() = (2.0 * w_t) * ML.transpose() * ML;
+  P_.topLeftCorner(r, r).diagonal().array() += 2.0;
+  c_.setZero(k);
+  c_.head(r).noalias() = (2.0 * w_t) * ML.transpose() * Mq0;
+  int rows = 0;
+  if (has_limits_) {
+    P_.bottomRightCorner(ns, ns).diagonal().setConstant(2.0);
+    c_.tail(ns).setConstant(settings_.slack_weight);
+    int finite = 0;
+    for (int j = 0; j < n_; ++j) finite += (std::isfinite(upper_[j]) ? 1 : 0) + (std::isfinite(lower_[j]) ? 1 : 0);
+    rows = (limits_.torque ? 2 * n_ : 0) + finite + ns;
+  }
+  G_.setZero(rows, k);
+  h_.setZero(rows);
+  if (has_limits_) {
+    int row = 0;
+    if (limits_.torque) {
+      const VectorXd bias = dynamics_.bias - contact + Mq0;
+      G_.block(row, 0, n_, r) = ML;
+      G_.block(row + n_, 0, n_, r) = -ML;
+      h_.segment(row, n_) = limits_.tau_max - bias;
+      h_.segment(row + n_, n_) = limits_.tau_max + bias;
+      row += 2 * n_;
+    }
+    const VectorXd v_next = v + dt * qdd0_;  // at xi = 0
+    for (int j = 0; j < n_; ++j) {  // velocity rows in [rad/s]
+      if (std::isfinite(upper_[j])) {
+        G_.block(row, 0, 1, r) = dt * factor_.row(j);
+        G_(row, r + j) = -dt;
+        h_[row++] = upper_[j] - v_next[j];
+      }
+    }
+    for (int j = 0; j < n_; ++j) {
+      if (std::isfinite(lower_[j])) {
+        G_.block(row, 0, 1, r) = -dt * factor_.row(j);
+        G_(row, r + j) = -dt;
+        h_[row++] = v_next[j] - lower_[j];
+      }
+    }
+    for (int j = 0; j < ns; ++j) G_(row++, r + j) = -1.0;  // s >= 0
+  }
+  const auto t_qp = std::chrono::steady_clock::now();
+  const QPStatus status = qp_.solve(P_, c_, G_, h_, x_);
+  qp_time_ = seconds_since(t_qp);
+  if (status != QPStatus::kOptimal) {
+    switch (status) {
+      case QPStatus::kInfeasible: return TickStatus::kQPInfeasible;
+      case QPStatus::kMaxIterations: return TickStatus::kQPMaxIterations;
+      default: return TickStatus::kQPNotConvex;
+    }
+  }
+  xi_ = x_.head(r);
+  qdd_ = qdd0_ + factor_ * xi_;
+  return TickStatus::kOptimal;
+}
+
+TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
+                            const double* contact_torque, double* out) {
+  using clock = std::chrono::steady_clock;
+  const int nt = n_tasks();
+  const auto t0 = clock::now();
+  q_ = q;
+  v_ = v;
+  dynamics_.compute(q, v);
+  llt_mass_.compute(dynamics_.mass_matrix);
+  const double t_dynamics = seconds_since(t0);
+  const auto t1 = clock::now();
+  task_terms(params);
+  velocity_bounds(q, v);
+  const double t_tasks = seconds_since(t1);
+  const auto t2 = clock::now();
+  projectors(alpha);
+  const double t_projectors = seconds_since(t2);
+  const auto t3 = clock::now();
+  const VectorXd contact =
+      contact_torque ? VectorXd(Eigen::Map<const VectorXd>(contact_torque, n_)) : VectorXd::Zero(n_);
+  const TickStatus status = solve(v, contact);
+  const double t_solve = seconds_since(t3);
+  double* times = out + layout_.times;
+  times[0] = t_dynamics;
+  times[1] = t_tasks;
+  times[2] = t_projectors;
+  times[3] = t_solve - qp_time_;  // the elimination and the QP's assembly
+  times[4] = qp_time_;
+  double* stats = out + layout_.stats;
+  stats[0] = qp_.iterations();
+  stats[1] = 0.0;
+  stats[2] = static_cast<double>(factor_.cols());
+  if (status != TickStatus::kOptimal) return status;
+  const MatrixXd& M = dynamics_.mass_matrix;
+  VectorXd tau = M * qdd_ + dynamics_.bias - contact;
+  if (!tau.allFinite() || !qdd_.allFinite()) return TickStatus::kNonFinite;
+  if (has_limits_ && limits_.torque) {
+    const double excess = (tau.cwiseAbs() - limits_.tau_max).maxCoeff();
+    const double accepted = kTorqueTol + 1e-6 * limits_.tau_max.maxCoeff();
+    if (excess > accepted) return TickStatus::kTorqueExcess;
+    if (excess > 0.0) {  // clip the solver's excess and keep the equation of motion exact
+      const VectorXd clipped = tau.cwiseMin(limits_.tau_max).cwiseMax(-limits_.tau_max);
+      qdd_ += llt_mass_.solve(clipped - tau);
+      tau = clipped;
+    }
+  }
+  // The per-task accelerations: u_i = D_i^-1 (b_i + P_i mu) with W mu = L xi.
+  VectorXd mu;
+  if (factor_is_cholesky_) {
+    mu = factor_.transpose().triangularView<Eigen::Upper>().solve(xi_);
+  } else {
+    mu = VectorXd::Zero(n_);
+    int col = 0;
+    const VectorXd& lam = eig_.eigenvalues();
+    for (int j = 0; j < n_; ++j) {
+      if (lam[j] > rank_cut_) mu += eig_.eigenvectors().col(j) * (xi_[col++] / std::sqrt(lam[j]));
+    }
+  }
+  Eigen::Map<VectorXd>(out + layout_.tau, n_) = tau;
+  Eigen::Map<VectorXd>(out + layout_.qdd, n_) = qdd_;
+  for (int i = 0; i < nt; ++i) {
+    Eigen::Map<VectorXd>(out + layout_.qdd_task + i * n_, n_) =
+        x_task_[i].col(n_) + x_task_[i].leftCols(n_) * mu;
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        out + layout_.projectors + i * n_ * n_, n_, n_) = projector_[i];
+    const int row = row_start_[i], dim = tasks_[i].dim;
+    out[layout_.task_errors + i] = error_.segment(row, dim).norm();
+    out[layout_.acceleration_errors + i] =
+        (jacobian_.middleRows(row, dim) * qdd_ - target_.segment(row, dim)).norm();
+  }
+  const int r = static_cast<int>(factor_.cols());
+  for (int j = 0; j < n_; ++j) {
+    out[layout_.slack + j] = has_limits_ ? std::max(x_[r + j] * settings_.dt, 0.0) : 0.0;
+  }
+  // Active bounds, in the order of Controller._active_limits: codes kind * n + joint with kinds
+  // 0 tau_max, 1 tau_min, 2 v_max, 3 q_max, 4 v_min, 5 q_min.
+  int count = 0;
+  double* active = out + layout_.active;
+  if (has_limits_) {
+    if (limits_.torque) {
+      for (int j = 0; j < n_; ++j) {
+        const double tol = kActiveTol * std::max(1.0, limits_.tau_max[j]);
+        if (tau[j] >= limits_.tau_max[j] - tol) active[count++] = j;
+      }
+      for (int j = 0; j < n_; ++j) {
+        const double tol = kActiveTol * std::max(1.0, limits_.tau_max[j]);
+        if (tau[j] <= tol - limits_.tau_max[j]) active[count++] = n_ + j;
+      }
+    }
+    const VectorXd v_next = v + settings_.dt * qdd_;
+    for (int j = 0; j < n_; ++j) {
+      if (v_next[j] >= upper_[j] - kActiveTol) active[count++] = (upper_is_position_[j] ? 3 : 2) * n_ + j;
+    }
+    for (int j = 0; j < n_; ++j) {
+      if (v_next[j] <= lower_[j] + kActiveTol) active[count++] = (lower_is_position_[j] ? 5 : 4) * n_ + j;
+    }
+  }
+  stats[1] = count;
+  return TickStatus::kOptimal;
+}
+
+}  // namespace ghc_engine

@@ -1,0 +1,127 @@
+// One GHC control tick (paper eq. 13 with Algorithms 1 and 2), from the state to the torques.
+#pragma once
+
+#include <Eigen/Dense>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dual_active_set.hpp"
+#include "dynamics.hpp"
+
+namespace ghc_engine {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+/// Built-in task kinds; the numbers are shared with ghc_gym/controller/compiled.py.
+enum class TaskKind : int {
+  kFramePosition = 0,
+  kFrameOrientation = 1,
+  kPosture = 2,
+  kForce = 3,
+  kHybridForcePosition = 4,
+  kDistance = 5,
+};
+
+/// What stays fixed for a task; its targets come each tick in the parameter vector.
+struct TaskSpec {
+  TaskKind kind;
+  int frame = -1;         // index into the tracked frames
+  int dim = 0;            // rows
+  std::vector<int> axes;  // world axes (frame position)
+  std::vector<double> constants;
+  int offset = 0;  // first entry of its parameters in the tick's parameter vector
+};
+
+struct LimitSpec {
+  VectorXd q_min, q_max, v_max, tau_max, braking_acceleration;
+  bool position = true, velocity = true, torque = true;
+};
+
+struct Settings {
+  double dt = 0.001;
+  double regularization = 0.01;
+  double torque_regularization = 0.01;
+  double damping = 1.0;
+  double slack_weight = 1e4;
+  double eps = 1e-6;
+};
+
+/// Status of a tick; the numbers are shared with the Python side.
+enum class TickStatus : int {
+  kOptimal = 0,
+  kQPInfeasible = 1,
+  kQPMaxIterations = 2,
+  kQPNotConvex = 3,
+  kNonFinite = 4,
+  kTorqueExcess = 5,
+};
+
+/// Where each result lies in the output vector (offsets, in doubles).
+struct OutputLayout {
+  int tau, qdd, qdd_task, slack, task_errors, acceleration_errors, projectors, times, stats, active,
+      size;
+};
+
+/// Algorithm 2 with Algorithm 1 (modified Gram-Schmidt) for every task: for task i, the rows of
+/// the tasks sorted by alpha(i, :) (descending, ties in task order, zero priorities dropped) are
+/// orthogonalised in turn; a row joins the basis when its remainder's norm exceeds `eps`, with
+/// the priority of its task as weight, and P_i = I - B^T A B. `row_start` has nt + 1 entries.
+void generalized_projectors(const MatrixXd& jacobian, const std::vector<int>& row_start,
+                            const MatrixXd& alpha, double eps, std::vector<MatrixXd>& out);
+
+class GHCTick {
+ public:
+  GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
+          std::vector<TaskSpec> tasks, bool has_limits, LimitSpec limits, Settings settings);
+
+  /// Computes the tick. `params` holds the tasks' targets and is updated in place (the force
+  /// integrators); `contact_torque` is J_c^T w or empty; `out` has `layout().size` entries.
+  TickStatus compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
+                     const double* contact_torque, double* out);
+
+  const OutputLayout& layout() const { return layout_; }
+  int nv() const { return n_; }
+  int n_tasks() const { return static_cast<int>(tasks_.size()); }
+  int solver_iterations() const { return qp_.iterations(); }
+
+ private:
+  void task_terms(double* params);
+  void velocity_bounds(const VectorXd& q, const VectorXd& v);
+  void projectors(const MatrixXd& alpha);
+  TickStatus solve(const VectorXd& v, const VectorXd& contact);
+
+  Dynamics dynamics_;
+  std::vector<TaskSpec> tasks_;
+  bool has_limits_;
+  LimitSpec limits_;
+  Settings settings_;
+  int n_ = 0;
+  int m_ = 0;  // stacked task rows
+  std::vector<int> row_start_;
+  OutputLayout layout_{};
+
+  // Per-tick work.
+  VectorXd q_, v_;
+  Eigen::LLT<MatrixXd> llt_mass_;  // of M(q)
+  MatrixXd jacobian_;  // (m, n) stacked
+  VectorXd target_;    // (m,) xdd^d - Jdot v
+  VectorXd error_;     // (m,)
+  VectorXd upper_, lower_;
+  Eigen::Matrix<bool, Eigen::Dynamic, 1> upper_is_position_, lower_is_position_;
+  std::vector<MatrixXd> projector_;
+  std::vector<MatrixXd> x_task_;  // D_i^-1 [P_i, b_i]
+  MatrixXd factor_;               // L, (n, r)
+  VectorXd qdd0_, qdd_, xi_;
+  MatrixXd P_, G_;
+  VectorXd c_, h_, x_;
+  Eigen::LLT<MatrixXd> llt_;
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig_;
+  bool factor_is_cholesky_ = true;
+  double qp_time_ = 0.0;
+  double rank_cut_ = 0.0;
+  DualActiveSetSolver qp_;
+};
+
+}  // namespace ghc_engine

@@ -1,0 +1,303 @@
+"""The compiled engine: the whole GHC tick in one call to C++ (``ghc_gym.controller._engine``).
+
+The engine receives the controller's description once (the Pinocchio model as text, the tracked
+frames, each built-in task's kind and constants, the limits and the weights) and, every tick, the
+state, the priority matrix and one vector with the tasks' current targets. It runs the same
+algorithms as the reference engine (Pinocchio's C++ API for the dynamics, the task laws of
+:mod:`~ghc_gym.controller.tasks`, Algorithms 1 and 2, eq. 13) but solves eq. 13 with the per-task
+accelerations eliminated in closed form (see :mod:`ghc_gym.controller.ghc`) by a dense dual
+active-set method (Goldfarb and Idnani, 1983): an exact solution, no iteration tolerance.
+
+Supported: :class:`~ghc_gym.controller.ghc.GHCController` with the built-in tasks (their own
+classes, not subclasses), any :class:`~ghc_gym.controller.limits.JointLimits`, and the solver
+``"dual_active_set"``. Everything else runs on the reference engine.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
+from ghc_gym.controller.errors import QPSolveError
+from ghc_gym.controller.tasks import (
+    ForceTask,
+    FrameOrientationTask,
+    FramePositionTask,
+    PostureTask,
+    Task,
+)
+
+if TYPE_CHECKING:
+    from ghc_gym.controller.base import Controller
+
+try:
+    from ghc_gym.controller import _engine
+except ImportError as exc:  # a source checkout that was not built
+    _engine = None
+    _IMPORT_ERROR = f"the compiled module ghc_gym.controller._engine is not built ({exc})"
+else:
+    _IMPORT_ERROR = ""
+
+__all__ = ["COMPILED_SOLVER", "COMPILED_SOLVER_OPTIONS", "CompiledEngine", "unsupported_reason"]
+
+#: The compiled engine's QP solver.
+COMPILED_SOLVER = "dual_active_set"
+#: Options of the compiled solver: none (an active-set method has no tolerance to set).
+COMPILED_SOLVER_OPTIONS: frozenset[str] = frozenset()
+
+_KIND = {
+    FramePositionTask: 0,
+    FrameOrientationTask: 1,
+    PostureTask: 2,
+    ForceTask: 3,
+    HybridForcePositionTask: 4,
+    DistanceTask: 5,
+}
+
+_STATUS = {
+    1: "the QP is infeasible",
+    2: "the QP solver reached its iteration limit",
+    3: "the QP's cost matrix is not positive definite",
+    4: "non-finite torque computed; inputs were probably ill-conditioned",
+    5: "the solver returned torques past their bounds",
+}
+
+
+def unsupported_reason(controller: Controller, solver: str | None, solver_options: dict) -> str:
+    """Why the compiled engine cannot run ``controller`` ("" if it can).
+
+    Args:
+        controller: a controller being constructed (model, tasks and limits set).
+        solver: the solver asked for (None: the engine's own).
+        solver_options: the solver options asked for.
+    """
+    from ghc_gym.controller.ghc import GHCController
+
+    if _engine is None:
+        return _IMPORT_ERROR
+    if type(controller) is not GHCController:
+        return f"the compiled engine runs GHC only, not {controller.name!r}"
+    for task in controller.tasks:
+        if type(task) not in _KIND:
+            return f"task {task.name!r} is a {type(task).__name__}, not one of the built-in tasks"
+        frame = getattr(task, "frame", None)
+        if frame is not None and frame not in controller.model.frame_names:
+            return f"task {task.name!r} tracks frame {frame!r}, which the model does not track"
+    if solver not in (None, COMPILED_SOLVER):
+        return f"the compiled engine's solver is {COMPILED_SOLVER!r}, not {solver!r}"
+    unknown = sorted(set(solver_options) - COMPILED_SOLVER_OPTIONS)
+    if unknown:
+        return f"solver {COMPILED_SOLVER!r} takes no options, got {unknown}"
+    return ""
+
+
+def _spec(task: Task, frames: Sequence[str]) -> tuple[int, int, int, list[int], list[float]]:
+    """``(kind, frame index, dim, axes, constants)`` of a built-in task (see cpp/ghc_tick.cpp)."""
+    kind = _KIND[type(task)]
+    frame = frames.index(task.frame) if kind != 2 else -1
+    if isinstance(task, FramePositionTask):
+        return kind, frame, task.dim, list(task.axes), [task.kp, task.kd]
+    if isinstance(task, FrameOrientationTask | PostureTask):
+        return kind, frame, task.dim, [], [task.kp, task.kd]
+    if isinstance(task, ForceTask):
+        return kind, frame, 1, [], [*task.direction.tolist(), *_force_constants(task)]
+    if isinstance(task, HybridForcePositionTask):
+        constants = [*task.axes.reshape(-1).tolist(), task.kp, task.kd, *_force_constants(task.force)]
+        return kind, frame, 3, [], constants
+    assert isinstance(task, DistanceTask)
+    return kind, frame, 1, [], [task.safe_distance, task.kp, task.kd]
+
+
+def _force_constants(task: ForceTask) -> list[float]:
+    return [task.kp, task.ki, task.kd_velocity, task.integral_limit, float(task.wrench_in_dynamics)]
+
+
+def _params(task: Task) -> list[np.ndarray | tuple[float, ...]]:
+    """The task's current targets, measurements and integrator, in the engine's order."""
+    if isinstance(task, FramePositionTask):
+        return [task.target, task.target_velocity, task.target_acceleration]
+    if isinstance(task, FrameOrientationTask):
+        return [task.target.reshape(-1), task.target_velocity, task.target_acceleration]
+    if isinstance(task, PostureTask):
+        return [task.target]
+    if isinstance(task, ForceTask):
+        return [(task.target, task.measured_force, task.integral)]
+    if isinstance(task, HybridForcePositionTask):
+        f = task.force
+        return [task.target, (f.target, f.measured_force, f.integral, float(task.in_contact))]
+    assert isinstance(task, DistanceTask)
+    return [task.obstacle, task.obstacle_velocity]
+
+
+_PARAM_SIZE = {0: 9, 1: 15, 3: 3, 4: 7, 5: 6}
+
+
+class CompiledEngine:
+    """One controller's compiled tick; pickles as its description (the C++ object is rebuilt).
+
+    Args:
+        controller: a :class:`~ghc_gym.controller.ghc.GHCController` the engine supports (see
+            :func:`unsupported_reason`).
+    """
+
+    name = "compiled"
+
+    def __init__(self, controller: Controller) -> None:
+        self._controller = controller
+        self._build()
+
+    def _build(self) -> None:
+        ctrl = self._controller
+        model = ctrl.model
+        frames = list(model.frame_names)
+        n = model.nv
+        specs = []
+        offset = 0
+        self._integrators: list[tuple[Task, int]] = []  # (task, index of its integral)
+        for task in ctrl.tasks:
+            kind, frame, dim, axes, constants = _spec(task, frames)
+            specs.append((kind, frame, dim, axes, [float(c) for c in constants], offset))
+            if kind == 3:
+                self._integrators.append((task, offset + 2))
+            elif kind == 4:
+                self._integrators.append((task.force, offset + 5))  # type: ignore[attr-defined]
+            offset += n if kind == 2 else _PARAM_SIZE[kind]
+        self._n_params = offset
+        limits = ctrl.limits
+        empty = np.zeros(0)
+        arrays = (
+            (limits.q_min, limits.q_max, limits.v_max, limits.tau_max, limits.braking_acceleration)
+            if limits is not None
+            else (empty,) * 5
+        )
+        enabled = (limits.position, limits.velocity, limits.torque) if limits is not None else (True,) * 3
+        settings = [
+            ctrl.dt,
+            ctrl.regularization,
+            ctrl.torque_regularization,
+            ctrl.damping,
+            ctrl.slack_weight,
+            ctrl.eps,
+        ]
+        frame_ids = [model._frame_ids[name] for name in frames]
+        self._tick = _engine.GHCTick(
+            model.model.saveToString().encode(),
+            frame_ids,
+            specs,
+            limits is not None,
+            *[np.ascontiguousarray(a, dtype=float) for a in arrays],
+            enabled,
+            settings,
+        )
+        layout = self._tick.layout
+        nt = ctrl.n_tasks
+        self._size = layout["size"]
+        self._slices = {
+            "tau": slice(layout["tau"], layout["tau"] + n),
+            "qdd": slice(layout["qdd"], layout["qdd"] + n),
+            "qdd_task": slice(layout["qdd_task"], layout["qdd_task"] + nt * n),
+            "slack": slice(layout["slack"], layout["slack"] + n),
+            "task_errors": slice(layout["task_errors"], layout["task_errors"] + nt),
+            "acceleration_errors": slice(layout["acceleration_errors"], layout["acceleration_errors"] + nt),
+            "projectors": slice(layout["projectors"], layout["projectors"] + nt * n * n),
+        }
+        self._times = layout["times"]
+        self._stats = layout["stats"]
+        self._active = layout["active"]
+        names = model.joint_names
+        kinds = ("tau_max", "tau_min", "v_max", "q_max", "v_min", "q_min")
+        self._limit_names = [f"{kind}[{name}]" for kind in kinds for name in names]
+        self._shape = (nt, n)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"_controller": self._controller}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self._controller = state["_controller"]
+        self._tick = None  # rebuilt on first use: the controller may still be unpickling
+
+    def parameters(self) -> np.ndarray:
+        """The tasks' current targets as the engine reads them, ``(n_params,)``."""
+        pieces = [np.asarray(p, dtype=float).reshape(-1) for t in self._controller.tasks for p in _params(t)]
+        return np.concatenate(pieces) if pieces else np.zeros(0)
+
+    def compute(
+        self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None, start: float
+    ) -> tuple[int, np.ndarray, np.ndarray]:
+        """Run one tick (inputs validated by the controller).
+
+        Returns:
+            ``(status, out, params)``: the engine's status code, its output vector and the
+            parameter vector after the tick.
+        """
+        if self._tick is None:
+            self._build()
+        params = self.parameters()
+        out = np.empty(self._size)
+        status = self._tick.compute(q, v, alpha, params, contact_torque, out)
+        for task, index in self._integrators:
+            task.integral = float(params[index])
+        return status, out, params
+
+    def output(self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque, start: float):
+        """One tick as a :class:`~ghc_gym.controller.base.ControlOutput`.
+
+        Raises:
+            QPSolveError: the QP failed (the message says how).
+            ValueError: the torque is not finite.
+        """
+        from ghc_gym.controller.base import ControlDiagnostics, ControlOutput
+
+        status, out, _ = self.compute(q, v, alpha, contact_torque, start)
+        ctrl = self._controller
+        if status:
+            message = _STATUS.get(status, f"engine status {status}")
+            if status == 4:
+                raise ValueError(message)
+            raise QPSolveError(f"solver {COMPILED_SOLVER!r}: {message}", None, None, COMPILED_SOLVER)
+        s = self._slices
+        t = self._times
+        times = out[t : t + 5].tolist()
+        stats = out[self._stats : self._stats + 3].tolist()
+        n_active = int(stats[1])
+        if n_active:
+            names = self._limit_names
+            codes = out[self._active : self._active + n_active].tolist()
+            active = tuple(names[int(c)] for c in codes)
+        else:
+            active = ()
+        nt, n = self._shape
+        diag = ControlDiagnostics(
+            controller=ctrl.name,
+            solver=COMPILED_SOLVER,
+            status="optimal",
+            n_qp=1,
+            solve_time=times[4],
+            compute_time=0.0,
+            phase_times={
+                "dynamics": times[0],
+                "tasks": times[1],
+                "projectors": times[2],
+                "assembly": times[3],
+                "solve": times[4],
+            },
+            qdd=out[s["qdd"]],
+            qdd_task=out[s["qdd_task"]].reshape(nt, n),
+            task_errors=out[s["task_errors"]],
+            acceleration_errors=out[s["acceleration_errors"]],
+            slack=out[s["slack"]],
+            active_limits=active,
+            projectors=out[s["projectors"]].reshape(nt, n, n),
+            engine="compiled",
+            solver_iterations=int(stats[0]),
+        )
+        diag.compute_time = time.perf_counter() - start
+        tau = out[s["tau"]]
+        if not math.isfinite(tau.dot(tau)):
+            raise ValueError("non-finite torque computed; inputs were probably ill-conditioned")
+        return ControlOutput(tau=tau, diagnostics=diag)
