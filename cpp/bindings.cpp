@@ -1,5 +1,6 @@
 // The Python module ghc_gym.controller._engine: one GHC tick per call.
 #include <nanobind/nanobind.h>
+#include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
@@ -143,6 +144,13 @@ NB_MODULE(_engine, m) {
                      d["size"] = l.size;
                      return d;
                    })
+      .def(
+          "last_problem",
+          [](const GHCTick& self) {
+            return std::make_tuple(Eigen::MatrixXd(self.qp_cost()), Eigen::VectorXd(self.qp_linear()),
+                                   Eigen::MatrixXd(self.qp_constraints()), Eigen::VectorXd(self.qp_bounds()));
+          },
+          "The last QP (P, c, G, h) over [xi; s]: minimise 1/2 x^T P x + c^T x, G x <= h.")
       .def_prop_ro("nv", &GHCTick::nv)
       .def_prop_ro("n_tasks", &GHCTick::n_tasks);
 }

@@ -298,11 +298,12 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   }
   W = 0.5 * (W + W.transpose()).eval();
   // W = L L^T: qdd = qdd0 + L xi and the tasks' part of the cost is ||xi||^2.
-  // A pivot (or eigenvalue) below kRankCut times W's largest diagonal entry counts as zero: the
-  // rounding level of W's null directions is ~1e-16 of it, while priorities short of 1 by
-  // 1e-5 still give ~1e-10.
-  constexpr double kRankCut = 1e-12;
-  const double w_scale = W.diagonal().maxCoeff();
+  // A pivot (or eigenvalue) below kRankCut times nt / w_r, a bound on W's eigenvalues
+  // (P_i <= I, D_i^-1 <= I / w_r), counts as zero: W's rounding in the directions every
+  // projector removes is ~1e-16 of that bound, and a priority short of 1 by delta leaves an
+  // eigenvalue of about delta^2 / (|J_i|^2 + w_r), so priorities within ~1e-6 of 1 act as 1.
+  constexpr double kRankCut = 1e-14;
+  const double w_scale = nt / w_r;
   llt_.compute(W);
   factor_is_cholesky_ = llt_.info() == Eigen::Success;
   if (factor_is_cholesky_) {
@@ -313,7 +314,7 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   if (!factor_is_cholesky_) {  // W singular: the reachable accelerations are qdd0 + range(W)
     eig_.compute(W);
     const VectorXd& lam = eig_.eigenvalues();
-    const double cut = kRankCut * std::max(w_scale, 0.0);
+    const double cut = kRankCut * w_scale;
     int r = 0;
     for (int j = 0; j < n_; ++j) r += lam[j] > cut ? 1 : 0;
     rank_cut_ = cut;

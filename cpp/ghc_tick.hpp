@@ -85,6 +85,11 @@ class GHCTick {
   int nv() const { return n_; }
   int n_tasks() const { return static_cast<int>(tasks_.size()); }
   int solver_iterations() const { return qp_.iterations(); }
+  /// The last QP solved, over [xi; s]: minimise 1/2 x^T P x + c^T x subject to G x <= h.
+  const MatrixXd& qp_cost() const { return P_; }
+  const VectorXd& qp_linear() const { return c_; }
+  const MatrixXd& qp_constraints() const { return G_; }
+  const VectorXd& qp_bounds() const { return h_; }
 
  private:
   void task_terms(double* params);

@@ -305,7 +305,14 @@ def test_failed_solve_raises_typed_error_with_problem():
     deleted = np.ones((3, 3))  # every task deleted: qdd = 0 is forced, tau = h(q) > 1.5 N m
     with pytest.raises(QPSolveError) as info:
         ctrl.compute(spec.home, np.zeros(7), deleted)
-    assert info.value.problem is not None and info.value.solver == "piqp"
+    assert info.value.solver == ctrl.solver == "dual_active_set"
+    problem = info.value.problem  # the reduced QP over [xi; s]: qdd is fixed, nothing is free
+    assert problem.P.shape == (7, 7) and problem.G.shape[1] == 7
+    for solver in ("piqp", "quadprog"):
+        reference = make_controller("ghc", model, three_tasks(), lim, solver=solver)
+        with pytest.raises(QPSolveError) as info:
+            reference.compute(spec.home, np.zeros(7), deleted)
+        assert info.value.problem is not None and info.value.solver == solver
 
 
 def test_bad_inputs_raise_clear_errors():

@@ -24,6 +24,7 @@ import numpy as np
 
 from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
 from ghc_gym.controller.errors import QPSolveError
+from ghc_gym.controller.qp import QuadraticProblem
 from ghc_gym.controller.tasks import (
     ForceTask,
     FrameOrientationTask,
@@ -221,6 +222,11 @@ class CompiledEngine:
         self._controller = state["_controller"]
         self._tick = None  # rebuilt on first use: the controller may still be unpickling
 
+    def last_problem(self) -> QuadraticProblem:
+        """The last QP the engine solved, eq. 13 reduced: over ``[xi; s]``, ``qdd = qdd_0 + L xi``."""
+        P, c, G, h = self._tick.last_problem()
+        return QuadraticProblem(P=P, q=c, G=G if G.size else None, h=h if h.size else None)
+
     def parameters(self) -> np.ndarray:
         """The tasks' current targets as the engine reads them, ``(n_params,)``."""
         pieces = [np.asarray(p, dtype=float).reshape(-1) for t in self._controller.tasks for p in _params(t)]
@@ -259,7 +265,9 @@ class CompiledEngine:
             message = _STATUS.get(status, f"engine status {status}")
             if status == 4:
                 raise ValueError(message)
-            raise QPSolveError(f"solver {COMPILED_SOLVER!r}: {message}", None, None, COMPILED_SOLVER)
+            raise QPSolveError(
+                f"solver {COMPILED_SOLVER!r}: {message}", self.last_problem(), None, COMPILED_SOLVER
+            )
         s = self._slices
         t = self._times
         times = out[t : t + 5].tolist()
