@@ -22,7 +22,7 @@ COMMON = [
     ("preset", "moon", ValueError),
     ("controller", 3, TypeError),
     ("controller", "mpc", ValueError),
-    ("solver", None, TypeError),
+    ("solver", 3, TypeError),
     ("solver", "no_such_solver", ValueError),
     ("control_substeps", "20", TypeError),
     ("control_substeps", 2.5, TypeError),

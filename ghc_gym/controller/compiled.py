@@ -15,9 +15,10 @@ classes, not subclasses), any :class:`~ghc_gym.controller.limits.JointLimits`, a
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -118,21 +119,27 @@ def _force_constants(task: ForceTask) -> list[float]:
     return [task.kp, task.ki, task.kd_velocity, task.integral_limit, float(task.wrench_in_dynamics)]
 
 
-def _params(task: Task) -> list[np.ndarray | tuple[float, ...]]:
-    """The task's current targets, measurements and integrator, in the engine's order."""
-    if isinstance(task, FramePositionTask):
-        return [task.target, task.target_velocity, task.target_acceleration]
-    if isinstance(task, FrameOrientationTask):
-        return [task.target.reshape(-1), task.target_velocity, task.target_acceleration]
-    if isinstance(task, PostureTask):
-        return [task.target]
-    if isinstance(task, ForceTask):
-        return [(task.target, task.measured_force, task.integral)]
-    if isinstance(task, HybridForcePositionTask):
-        f = task.force
-        return [task.target, (f.target, f.measured_force, f.integral, float(task.in_contact))]
-    assert isinstance(task, DistanceTask)
-    return [task.obstacle, task.obstacle_velocity]
+#: Per task class, the task's current targets, measurements and integrator as 1-D float
+#: arrays, in the engine's order (see cpp/ghc_tick.cpp).
+_PIECES: dict[type, Callable[[Any], tuple[np.ndarray, ...]]] = {
+    FramePositionTask: lambda t: (t.target, t.target_velocity, t.target_acceleration),
+    FrameOrientationTask: lambda t: (t.target.ravel(), t.target_velocity, t.target_acceleration),
+    PostureTask: lambda t: (t.target,),
+    ForceTask: lambda t: (np.array((t.target, t.measured_force, t.integral)),),
+    HybridForcePositionTask: lambda t: (
+        t.target,
+        np.array((t.force.target, t.force.measured_force, t.force.integral, float(t.in_contact))),
+    ),
+    DistanceTask: lambda t: (t.obstacle, t.obstacle_velocity),
+}
+
+
+@functools.cache
+def _base() -> Any:
+    """:mod:`ghc_gym.controller.base` (which imports this module)."""
+    from ghc_gym.controller import base
+
+    return base
 
 
 _PARAM_SIZE = {0: 9, 1: 15, 3: 3, 4: 7, 5: 6}
@@ -169,6 +176,7 @@ class CompiledEngine:
                 self._integrators.append((task.force, offset + 5))  # type: ignore[attr-defined]
             offset += n if kind == 2 else _PARAM_SIZE[kind]
         self._n_params = offset
+        self._pieces = [(_PIECES[type(task)], task) for task in ctrl.tasks]
         limits = ctrl.limits
         empty = np.zeros(0)
         arrays = (
@@ -229,8 +237,7 @@ class CompiledEngine:
 
     def parameters(self) -> np.ndarray:
         """The tasks' current targets as the engine reads them, ``(n_params,)``."""
-        pieces = [np.asarray(p, dtype=float).reshape(-1) for t in self._controller.tasks for p in _params(t)]
-        return np.concatenate(pieces) if pieces else np.zeros(0)
+        return np.concatenate([a for pieces, task in self._pieces for a in pieces(task)])
 
     def compute(
         self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None, start: float
@@ -257,8 +264,6 @@ class CompiledEngine:
             QPSolveError: the QP failed (the message says how).
             ValueError: the torque is not finite.
         """
-        from ghc_gym.controller.base import ControlDiagnostics, ControlOutput
-
         status, out, _ = self.compute(q, v, alpha, contact_torque, start)
         ctrl = self._controller
         if status:
@@ -280,7 +285,7 @@ class CompiledEngine:
         else:
             active = ()
         nt, n = self._shape
-        diag = ControlDiagnostics(
+        diag = _base().ControlDiagnostics(
             controller=ctrl.name,
             solver=COMPILED_SOLVER,
             status="optimal",
@@ -308,4 +313,4 @@ class CompiledEngine:
         tau = out[s["tau"]]
         if not math.isfinite(tau.dot(tau)):
             raise ValueError("non-finite torque computed; inputs were probably ill-conditioned")
-        return ControlOutput(tau=tau, diagnostics=diag)
+        return _base().ControlOutput(tau=tau, diagnostics=diag)

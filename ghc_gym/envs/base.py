@@ -68,10 +68,13 @@ MAX_FRAME_SIZE = 8192
 MAX_FALLBACK_TICKS = 50
 #: MuJoCo warnings that mean an unstable simulation (MuJoCo then resets its data inside mj_step).
 UNSTABLE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
 )
+#: Their counters are consecutive in ``MjData.warning`` (read as one slice every tick).
+_UNSTABLE_SLICE = slice(int(UNSTABLE_WARNINGS[0]), int(UNSTABLE_WARNINGS[-1]) + 1)
+assert [int(w) for w in UNSTABLE_WARNINGS] == list(range(_UNSTABLE_SLICE.start, _UNSTABLE_SLICE.stop))
 #: Controller options of the env's controllers that are numbers (their ranges are checked there).
 _NUMERIC_CONTROLLER_OPTIONS = (
     "regularization",
@@ -255,6 +258,9 @@ class GHCEnv(gym.Env, EzPickle):
         self._alpha_to = self._alpha.copy()
         self._params = np.zeros(self.parametrization.size)
         self._transition_start = 0.0
+        #: ``(alpha_from, alpha_to, t1, alpha)`` once a transition has ended (see _advance_alpha).
+        self._settled: tuple | None = None
+        self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
         self._fallback_run = 0  # consecutive control ticks on the safe torque
         self._pre_step = (np.empty(self.sim.model.nq), np.empty(self.sim.model.nv))
         self._viewer = None
@@ -627,7 +633,7 @@ class GHCEnv(gym.Env, EzPickle):
                 solve_time += d.solve_time
                 controller_time += d.compute_time
                 active.update(d.active_limits)
-                slack_max = max(slack_max, float(d.slack.max()))
+                slack_max = max(slack_max, *d.slack.tolist())
                 self._fallback_run = 0
             except QPSolveError as exc:
                 if self.strict:
@@ -648,7 +654,7 @@ class GHCEnv(gym.Env, EzPickle):
                     break
                 tau = self._safe_torque()
                 fallback_ticks += 1
-            tau_ratio = max(tau_ratio, float(np.max(np.abs(tau) / self.sim.limits.tau_max)))
+            tau_ratio = max(tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
             failure = self._checked_step(tau)
             if failure:
                 break
@@ -741,9 +747,21 @@ class GHCEnv(gym.Env, EzPickle):
             self._alpha = self.parametrization.decode(self._params)
             return
         t1 = self._transition_start
-        self._alpha = transition_alpha(
-            self._alpha_from, self._alpha_to, self.sim.time, t1, t1 + self.transition_time
-        )
+        t2 = t1 + self.transition_time
+        now = self.sim.data.time
+        settled = self._settled
+        # After the transition the priorities stay put: reuse them (no per-tick re-validation).
+        if (
+            settled is not None
+            and now >= t2
+            and settled[0] is self._alpha_from
+            and settled[1] is self._alpha_to
+            and settled[2] == t1
+        ):
+            self._alpha = settled[3]
+            return
+        self._alpha = transition_alpha(self._alpha_from, self._alpha_to, now, t1, t2)
+        self._settled = (self._alpha_from, self._alpha_to, t1, self._alpha) if now >= t2 else None
 
     def _safe_torque(self) -> np.ndarray:
         """Gravity and Coriolis compensation with joint damping, saturated (QP failure fallback)."""
@@ -786,11 +804,13 @@ class GHCEnv(gym.Env, EzPickle):
         qpos, qvel = self._pre_step
         np.copyto(qpos, data.qpos)
         np.copyto(qvel, data.qvel)
-        time, counts = data.time, data.warning.number.copy()
+        time = data.time
+        before = data.warning.number[_UNSTABLE_SLICE].tolist()
         self.sim.step(tau)
         failure = ""
-        grown = [w for w in UNSTABLE_WARNINGS if data.warning.number[w] > counts[w]]
-        if grown:
+        after = data.warning.number[_UNSTABLE_SLICE].tolist()
+        if after != before:
+            grown = [w for w, a, b in zip(UNSTABLE_WARNINGS, after, before, strict=True) if a > b]
             names = ", ".join(w.name for w in grown)
             failure = f"unstable simulation: MuJoCo reported {names} and reset its data"
         elif not math.isfinite(float(data.qpos.dot(data.qpos) + data.qvel.dot(data.qvel))):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -117,12 +118,12 @@ class Simulation:
     @property
     def q(self) -> np.ndarray:
         """``(n,)`` joint positions [rad] (a copy)."""
-        return self.data.qpos[self._qpos].copy()
+        return self.data.qpos[self._qpos]  # fancy indexing: a copy
 
     @property
     def v(self) -> np.ndarray:
         """``(n,)`` joint velocities [rad/s] (a copy)."""
-        return self.data.qvel[self._qvel].copy()
+        return self.data.qvel[self._qvel]  # fancy indexing: a copy
 
     @property
     def qacc(self) -> np.ndarray:
@@ -148,7 +149,8 @@ class Simulation:
             ValueError: ``tau`` has the wrong shape or is not finite (never sent to MuJoCo).
         """
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.n,) or not np.all(np.isfinite(tau)):
+        # A finite sum of squares means finite entries (cheaper than np.isfinite per tick).
+        if tau.shape != (self.n,) or not math.isfinite(tau.dot(tau)):
             raise ValueError(f"tau must be a finite ({self.n},) array, got {tau!r}")
         self.data.ctrl[self._act] = tau
         mujoco.mj_step(self.model, self.data)
