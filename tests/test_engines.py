@@ -315,3 +315,40 @@ def test_compiled_controller_pickles_and_continues_identically():
         a, b = ctrl.compute(q, v, alpha), clone.compute(q, v, alpha)
         np.testing.assert_array_equal(a.tau, b.tau)
         assert ctrl.tasks[0].integral == clone.tasks[0].integral != 0.0
+
+
+ENV_IDS = [
+    "ghc_gym/KukaPrioritySwitch-v0",
+    "ghc_gym/KukaLemniscate-v0",
+    "ghc_gym/KukaForce-v0",
+    "ghc_gym/KukaObstacle-v0",
+]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_closed_loop_runs_agree_between_engines(env_id):
+    """10 s of every env (500 policy steps, 10,000 ticks) under both engines: q within 1e-6 rad.
+
+    The actions are seeded random priorities (non-strict, with deletions), changing every step.
+    """
+    import gymnasium as gym
+
+    import ghc_gym  # noqa: F401 - registers the envs
+
+    runs = []
+    for options, solver in (({"engine": "compiled"}, None), ({"engine": "reference"}, "quadprog")):
+        env = gym.make(env_id, controller_options=options, solver=solver).unwrapped
+        assert env.controller.engine == options["engine"]
+        env.reset(seed=1)
+        env.action_space.seed(1)
+        qs = []
+        for _ in range(500):
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            assert not info["fallback"]
+            qs.append(env.sim.q.copy())
+            if terminated or truncated:
+                break
+        runs.append(np.array(qs))
+    compiled, reference = runs
+    assert compiled.shape == reference.shape and len(compiled) == 500
+    np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-6)
