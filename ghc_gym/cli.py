@@ -91,7 +91,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from ghc_gym.controller import available_solvers
     from ghc_gym.experiments import Settings, reproduce
 
-    if args.solver not in available_solvers():
+    if args.solver is not None and args.solver not in available_solvers():
         raise SystemExit(f"--solver {args.solver!r} is not installed; installed: {available_solvers()}")
     if args.jobs < 1:
         raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
@@ -163,7 +163,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--preset", nargs="+", choices=["paper", "real"], default=["paper", "real"], help="default: both"
     )
-    rep.add_argument("--solver", default="piqp", help="QP solver (default: piqp)")
+    rep.add_argument(
+        "--solver",
+        default=None,
+        help="a qpsolvers backend: every controller on the reference engine (default: GHC on the compiled "
+        "engine, HQP and the weighted QP on the reference engine with piqp; the timing always compares "
+        "them on the reference engine)",
+    )
     rep.add_argument("--phase", type=float, default=None, help="phase duration [s] (default 10, quick 7)")
     rep.add_argument("--jobs", type=int, default=2, help="worker processes for the closed-loop runs")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")

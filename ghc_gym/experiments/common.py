@@ -33,7 +33,9 @@ class Settings:
 
     Attributes:
         quick: the short variant (used by the tests): 250 Hz control, 7 s phases.
-        solver: QP solver (qpsolvers name).
+        solver: QP solver; None (default) for each controller's engine default: GHC on the
+            compiled engine (its dual active-set solver), HQP and the weighted QP on the reference
+            engine with piqp. A qpsolvers name runs every controller on the reference engine.
         timestep: control and simulation period [s].
         phase_duration: duration of each hierarchy phase of the section 6.1 schedule [s].
         steady_window: the steady-state value of a phase is the mean over its last this many
@@ -45,7 +47,7 @@ class Settings:
     """
 
     quick: bool = False
-    solver: str = "piqp"
+    solver: str | None = None
     timestep: float = 0.001
     phase_duration: float = 10.0
     steady_window: float = 0.5
@@ -73,8 +75,8 @@ class Settings:
             raise ValueError(
                 f"presets must be a non-empty subset of {sorted(KNOWN_PRESETS)}, got {self.presets!r}"
             )
-        if not isinstance(self.solver, str) or not self.solver:
-            raise ValueError(f"solver must be a qpsolvers name, got {self.solver!r}")
+        if self.solver is not None and (not isinstance(self.solver, str) or not self.solver):
+            raise ValueError(f"solver must be None or a qpsolvers name, got {self.solver!r}")
 
     @classmethod
     def make(cls, quick: bool = False, **overrides: Any) -> Settings:

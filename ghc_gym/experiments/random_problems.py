@@ -263,6 +263,7 @@ def run_config(
     hold: int,
     seed: int,
     progress: Callable[[int], None] | None = None,
+    engine: str = "auto",
 ) -> dict[str, Any]:
     """Closed loop of ``warmup + ticks`` ticks; returns the statistics of the timed ticks.
 
@@ -284,6 +285,7 @@ def run_config(
         seed: seed of the target schedule.
         progress: called with the number of ticks done since its last call, every
             :data:`PROGRESS_EVERY` ticks and with the remainder at the end (e.g. ``tqdm.update``).
+        engine: the controller's engine (``"auto"``, ``"compiled"``, ``"reference"``).
 
     Returns:
         JSON-serialisable statistics: the settings, failures, divergence resets, wall time, target
@@ -305,7 +307,7 @@ def run_config(
     tasks = [FramePositionTask(f, f, schedule[0][0][i]) for i, f in enumerate(robot.frames[:n_cart])]
     tasks.append(PostureTask("posture", schedule[0][1]))
     limits = robot.limits if limit_case == "all" else None
-    ctrl = make_controller(controller, model, tasks, limits, dt=DT, solver=solver)
+    ctrl = make_controller(controller, model, tasks, limits, dt=DT, solver=solver, engine=engine)
     nt = len(tasks)
     alpha = parse_hierarchy(">".join(str(i + 1) for i in range(nt)), nt)
     q = robot.q0.copy()
@@ -374,7 +376,8 @@ def run_config(
     result: dict[str, Any] = {
         "robot": robot.name,
         "controller": controller,
-        "solver": solver,
+        "engine": ctrl.engine,
+        "solver": ctrl.solver,
         "limits": limit_case,
         "n_cartesian": n_cart,
         "n_tasks": nt,

@@ -78,7 +78,13 @@ def write_report(
         "limits).",
         "",
         f"Settings: {'quick run (shortened), ' if s['quick'] else ''}control and simulation at "
-        f"{1 / s['timestep']:g} Hz, {s['phase_duration']:g} s phases, solver {s['solver']}, steady state "
+        f"{1 / s['timestep']:g} Hz, {s['phase_duration']:g} s phases, "
+        + (
+            f"solver {s['solver']} (every controller on the reference engine)"
+            if s["solver"]
+            else "GHC on the compiled engine, HQP and the weighted QP on the reference engine (piqp)"
+        )
+        + ", steady state "
         "over "
         f"the last {s['steady_window']:g} s of a phase. Machine: {m['cpu']}, {m['cores']} cores, Python "
         f"{m['python']}. Wall time {summary['wall_time_s']:.0f} s.",

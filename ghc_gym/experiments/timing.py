@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ghc_gym.controller import DEFAULT_SOLVER
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings
 from ghc_gym.experiments.plotting import PRESET_LABEL, pyplot, save
@@ -64,10 +65,12 @@ class TimingExperiment(Experiment):
         for limit_case in LIMIT_CASES:
             for n_cart in self._counts(job.variant):
                 for controller in CONTROLLERS:
+                    # GHC and HQP compared on the same engine: the reference one (HQP has no
+                    # compiled engine), with the same solver.
                     row = run_config(
                         robot,
                         controller,
-                        settings.solver,
+                        settings.solver or DEFAULT_SOLVER,
                         limit_case,
                         n_cart,
                         self._ticks(job.variant, settings),
@@ -75,6 +78,7 @@ class TimingExperiment(Experiment):
                         HOLD,
                         seed=1000 * n_cart,
                         progress=progress,
+                        engine="reference",
                     )
                     rows.append({k: v for k, v in row.items() if k != "failure_examples"})
         return rows
@@ -132,7 +136,8 @@ class TimingExperiment(Experiment):
             )
         return {
             "preset": preset,
-            "solver": settings.solver,
+            "engine": "reference",
+            "solver": settings.solver or DEFAULT_SOLVER,
             "ticks": {r: self._ticks(r, settings) for r in runs},
             "rows": table,
             "paper_comparison": paper,
@@ -192,8 +197,9 @@ class TimingExperiment(Experiment):
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7, loc="upper left")
         fig.suptitle(
-            f"Time per tick on random problems (Fig. 12): median and 10-90 % range, solver "
-            f"{settings.solver}\n{PRESET_LABEL[preset]} (the iCub: its URDF limits, gravity)",
+            f"Time per tick on random problems (Fig. 12): median and 10-90 % range, reference engine, "
+            f"solver {settings.solver or DEFAULT_SOLVER}\n{PRESET_LABEL[preset]} "
+            "(the iCub: its URDF limits, gravity)",
             fontsize=10,
         )
         return [save(fig, out / f"timing_{preset}.png")]
@@ -201,8 +207,10 @@ class TimingExperiment(Experiment):
     def report(self, summaries: dict[str, dict[str, Any]], settings: Settings) -> str:
         """Tables of mean +- std per preset, and the paper's numbers beside ours."""
         lines = [
-            f"Solver {settings.solver}; mean +- standard deviation of the controller time per tick [ms] "
-            "(Python + Pinocchio + QP solver, one core, OPENBLAS_NUM_THREADS=1), closed loop at 1 kHz, new "
+            f"GHC and HQP on the same engine, the reference one (numpy + Pinocchio's Python bindings + "
+            f"the QP solver {settings.solver or DEFAULT_SOLVER}; HQP has no compiled engine); mean +- "
+            "standard deviation of the controller time per tick [ms] (one core, OPENBLAS_NUM_THREADS=1), "
+            "closed loop at 1 kHz, new "
             "random targets every 0.1 s; tasks = posture + Cartesian; median in brackets (the figure "
             "shows medians and 10-90 % ranges; the paper's Fig. 12, means and standard deviations). "
             "Wall-clock times on a shared 2-core machine: single ticks of several ms (scheduling, page "
