@@ -25,7 +25,13 @@ Coriolis compensation with damping and is not timed). The paper's
 section 7 numbers (C++, mean per iteration) are printed beside GHC with 5 tasks in the ``eom`` case.
 
     python benchmarks/controller.py [--ticks 2000] [--icub-ticks 300] [--quick]
-        [--controllers ghc,hqp] [--solvers piqp,daqp] [--robots kuka,icub] [--out FILE]
+        [--controllers ghc,hqp] [--engines compiled,reference] [--solvers piqp,daqp]
+        [--robots kuka,icub] [--out FILE]
+
+GHC runs on both engines (the compiled one with its own solver, the reference one with each
+solver); HQP and the weighted QP on the reference engine. The speed-up table compares GHC's two
+engines configuration by configuration, the GHC / HQP table the two controllers on the reference
+engine.
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ import json
 import time
 from pathlib import Path
 
-from ghc_gym.controller import CONTROLLERS, available_solvers
+from ghc_gym.controller import COMPILED_SOLVER, CONTROLLERS, available_solvers
 from ghc_gym.experiments.machine import machine_info
 from ghc_gym.experiments.random_problems import (
     DT,
@@ -68,7 +74,7 @@ MAX_CARTESIAN = {"kuka": len(KUKA_FRAMES), "icub": len(ICUB_FRAMES)}
 
 
 HEADER = (
-    f"{'robot':5} {'ctrl':8} {'solver':8} {'lim':3} {'nt':>2} {'ticks':>5} {'fail':>4} | "
+    f"{'robot':5} {'ctrl':8} {'engine':9} {'solver':15} {'lim':3} {'nt':>2} {'ticks':>5} {'fail':>4} | "
     f"{'median':>7} {'p90':>7} {'p99':>7} {'mean+-std':>15} | "
     f"{'dyn':>6} {'tasks':>6} {'proj':>6} {'asm':>6} {'solve':>6} {'rest':>6} | {'active':>6}"
 )
@@ -76,7 +82,8 @@ HEADER = (
 
 def row_text(r: dict) -> str:
     head = (
-        f"{r['robot']:5} {r['controller']:8} {r['solver']:8} {r['limits']:3} {r['n_tasks']:2d} "
+        f"{r['robot']:5} {r['controller']:8} {r['engine']:9} {r['solver']:15} {r['limits']:3} "
+        f"{r['n_tasks']:2d} "
         f"{r['timed_ticks']:5d} {r['failures']:4d} | "
     )
     if "median_ms" not in r:
@@ -108,6 +115,7 @@ def paper_comparison(rows: list[dict], solvers: list[str]) -> list[dict]:
             out.append(
                 {
                     "robot": name,
+                    "engine": r["engine"],
                     "solver": solver,
                     "n_tasks": ref["n_tasks"],
                     "ours_mean_ms": r["mean_ms"],
@@ -123,7 +131,8 @@ def paper_comparison(rows: list[dict], solvers: list[str]) -> list[dict]:
 def ghc_hqp_ratios(rows: list[dict], solvers: list[str]) -> list[dict]:
     out = []
     for solver in solvers:
-        keys = {"robot": "kuka", "solver": solver, "limits": "all", "n_tasks": 3}
+        # Both on the reference engine: HQP has no compiled engine.
+        keys = {"robot": "kuka", "engine": "reference", "solver": solver, "limits": "all", "n_tasks": 3}
         g = find(rows, controller="ghc", **keys)
         h = find(rows, controller="hqp", **keys)
         if g is None or h is None:
@@ -142,6 +151,35 @@ def ghc_hqp_ratios(rows: list[dict], solvers: list[str]) -> list[dict]:
     return out
 
 
+def engine_speedups(rows: list[dict], solver: str) -> list[dict]:
+    """GHC on the compiled engine against GHC on the reference engine (``solver``), per configuration.
+
+    The two runs of a configuration start from the same state with the same targets; the engines
+    agree to ~1e-10 N m per tick, so their closed loops visit the same states.
+    """
+    out = []
+    for c in rows:
+        if c["controller"] != "ghc" or c["engine"] != "compiled" or "median_ms" not in c:
+            continue
+        keys = {k: c[k] for k in ("robot", "limits", "n_tasks")}
+        r = find(rows, controller="ghc", engine="reference", solver=solver, **keys)
+        if r is None:
+            continue
+        out.append(
+            {
+                **keys,
+                "reference_solver": solver,
+                "compiled_median_ms": c["median_ms"],
+                "reference_median_ms": r["median_ms"],
+                "speedup_median": r["median_ms"] / c["median_ms"],
+                "compiled_p99_ms": c["p99_ms"],
+                "reference_p99_ms": r["p99_ms"],
+                "speedup_p99": r["p99_ms"] / c["p99_ms"],
+            }
+        )
+    return out
+
+
 def csv(text: str) -> list[str]:
     return [s.strip() for s in text.split(",") if s.strip()]
 
@@ -155,6 +193,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a small subset, for a smoke run (< 30 s)")
     parser.add_argument("--controllers", type=csv, default=list(CONTROLLERS), help="comma-separated")
     parser.add_argument("--solvers", type=csv, default=None, help="comma-separated; default: installed")
+    parser.add_argument(
+        "--engines", type=csv, default=["compiled", "reference"], help="comma-separated: compiled,reference"
+    )
     parser.add_argument("--robots", type=csv, default=["kuka", "icub"], help="comma-separated: kuka,icub")
     parser.add_argument("--limits", type=csv, default=list(LIMIT_CASES), help="comma-separated: all,eom")
     parser.add_argument("--seed", type=int, default=0)
@@ -195,21 +236,38 @@ def main() -> None:
         for limit_case in args.limits:
             for n_cart in cart_counts[robot_name]:
                 for controller in args.controllers:
-                    for solver in solvers:
-                        r = run_config(
-                            robot,
-                            controller,
-                            solver,
-                            limit_case,
-                            n_cart,
-                            ticks[robot_name],
-                            args.warmup,
-                            hold,
-                            args.seed + 1000 * n_cart,
-                        )
-                        rows.append(r)
-                        print(row_text(r), flush=True)
-    paper = paper_comparison(rows, solvers)
+                    for engine in args.engines:
+                        if engine == "compiled" and controller != "ghc":
+                            continue  # the compiled engine runs GHC only
+                        for solver in [None] if engine == "compiled" else solvers:
+                            r = run_config(
+                                robot,
+                                controller,
+                                solver,
+                                limit_case,
+                                n_cart,
+                                ticks[robot_name],
+                                args.warmup,
+                                hold,
+                                args.seed + 1000 * n_cart,
+                                engine=engine,
+                            )
+                            rows.append(r)
+                            print(row_text(r), flush=True)
+    paper = paper_comparison(rows, [COMPILED_SOLVER, *solvers])
+    speedups = engine_speedups(rows, solvers[0]) if solvers else []
+    if speedups:
+        print(f"\nGHC, compiled engine vs reference engine ({solvers[0]}), same states, same run:")
+        print(
+            f"{'robot':5} {'lim':3} {'nt':>2} | {'compiled':>8} {'reference':>9} {'speed-up':>8} | "
+            f"{'p99 comp':>8} {'p99 ref':>8} {'speed-up':>8}   [ms]"
+        )
+        for x in speedups:
+            print(
+                f"{x['robot']:5} {x['limits']:3} {x['n_tasks']:2d} | {x['compiled_median_ms']:8.4f} "
+                f"{x['reference_median_ms']:9.4f} {x['speedup_median']:8.1f} | {x['compiled_p99_ms']:8.4f} "
+                f"{x['reference_p99_ms']:8.4f} {x['speedup_p99']:8.1f}"
+            )
     ratios = ghc_hqp_ratios(rows, solvers)
     if paper:
         print("\nGHC, 5 tasks (posture + 4 Cartesian), equation of motion only, vs the paper (C++, mean):")
@@ -224,7 +282,7 @@ def main() -> None:
                 f"{p['paper_mean_ms']:10.1f} {p['ours_over_paper']:6.2f}"
             )
     if ratios:
-        print("\nGHC / HQP, KUKA, 3 tasks (posture + 2 Cartesian), all limits:")
+        print("\nGHC / HQP, KUKA, 3 tasks (posture + 2 Cartesian), all limits, both on the reference engine:")
         print(
             f"{'solver':8} | {'GHC med':>8} {'HQP med':>8} {'ratio':>6} | "
             f"{'GHC mean':>8} {'HQP mean':>8} {'ratio':>6}"
@@ -246,7 +304,8 @@ def main() -> None:
             types = ", ".join(f"{k} {v}" for k, v in sorted(r["failure_types"].items()))
             resets = f"; {len(r['divergence_resets'])} resets" if r["divergence_resets"] else ""
             print(
-                f"  {r['robot']}/{r['controller']}/{r['solver']}/{r['limits']}/nt={r['n_tasks']}: "
+                f"  {r['robot']}/{r['controller']}/{r['engine']}/{r['solver']}/{r['limits']}/"
+                f"nt={r['n_tasks']}: "
                 f"{r['failures']} of {r['ticks']} ({types}){resets}; e.g. {example}"
             )
     wall = time.perf_counter() - start
@@ -264,6 +323,7 @@ def main() -> None:
                     "seed": args.seed,
                     "quick": args.quick,
                     "controllers": args.controllers,
+                    "engines": args.engines,
                     "solvers": solvers,
                     "robots": args.robots,
                     "limits": args.limits,
@@ -275,6 +335,7 @@ def main() -> None:
                 "rows": rows,
                 "paper_reference": PAPER,
                 "paper_comparison": paper,
+                "engine_speedups": speedups,
                 "ghc_over_hqp_kuka_3_tasks_all_limits": ratios,
                 "machine": machine_info(PACKAGES),
                 "wall_time_s": wall,

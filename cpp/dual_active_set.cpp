@@ -24,17 +24,30 @@ inline void givens(double a, double b, double& c, double& s, double& r) {
 // Constraint i reads n_i^T x >= b_i with n_i = -G_i^T, b_i = -h_i; its slack is h_i - G_i x.
 QPStatus DualActiveSetSolver::solve(const Eigen::MatrixXd& P, const Eigen::VectorXd& c,
                                     const Eigen::MatrixXd& G, const Eigen::VectorXd& h,
-                                    Eigen::VectorXd& x) {
+                                    Eigen::VectorXd& x, Eigen::Index diagonal_tail,
+                                    Eigen::Index tail_bounds_row) {
   const Eigen::Index k = P.rows();
   const Eigen::Index m = G.rows();
+  const Eigen::Index head = k - diagonal_tail;
   iterations_ = 0;
   q_ = 0;
-  llt_.compute(P);
+  // P = blockdiag(P_head, diag(p_tail)): factor the head only.
+  llt_.compute(P.topLeftCorner(head, head));
   if (llt_.info() != Eigen::Success) return QPStatus::kNotConvex;
-  // J = L^-T: the unconstrained minimiser is x = -J J^T c.
-  J_.setIdentity(k, k);
-  llt_.matrixU().solveInPlace(J_);  // U^-1 = L^-T
+  const Eigen::VectorXd p_tail = P.diagonal().tail(diagonal_tail);
+  if (diagonal_tail > 0 && !(p_tail.minCoeff() > 0.0)) return QPStatus::kNotConvex;
+  // The unconstrained minimiser.
+  x.resize(k);
+  x.head(head) = -llt_.solve(c.head(head));
+  x.tail(diagonal_tail) = -c.tail(diagonal_tail).cwiseQuotient(p_tail);
+  bool have_j = false;
   R_.setZero(k, k);
+  // The tail's bounds x_tail >= 0 (rows tail_bounds_row.. of G, each -e_j): where every
+  // unconstrained x_tail is negative they are all active at the solution of the problem reduced
+  // to them; start there. With J's columns ordered [tail, head], J^T n_j = e_j / sqrt(p_j), so
+  // R = diag(p_tail)^-1/2 and the multipliers are c_tail: no rotation, no iteration.
+  const bool start_on_bounds = tail_bounds_row >= 0 && diagonal_tail > 0 &&
+                               x.tail(diagonal_tail).maxCoeff() < 0.0;
   d_.resize(k);
   z_.resize(k);
   r_.resize(k);
@@ -42,10 +55,25 @@ QPStatus DualActiveSetSolver::solve(const Eigen::MatrixXd& P, const Eigen::Vecto
   active_.resize(k);
   is_active_.setConstant(m, false);
   s_.resize(m);
-  x.noalias() = -(J_ * (J_.transpose() * c));
   const int max_iterations = max_iterations_factor * static_cast<int>(m + k) + 10;
   // Row scales for the feasibility test: |h_i| and |G_i| |x| in the row's own units.
-  Eigen::VectorXd row_norm = G.rowwise().lpNorm<Eigen::Infinity>();
+  row_norm_ = G.rowwise().lpNorm<Eigen::Infinity>();
+  if (start_on_bounds) {
+    J_.setZero(k, k);
+    for (Eigen::Index j = 0; j < diagonal_tail; ++j) {
+      J_(head + j, j) = 1.0 / std::sqrt(p_tail[j]);
+      R_(j, j) = J_(head + j, j);
+      u_[j] = c[head + j];
+      active_[j] = static_cast<int>(tail_bounds_row + j);
+      is_active_[tail_bounds_row + j] = true;
+    }
+    auto top = J_.block(0, diagonal_tail, head, head);
+    top.setIdentity();
+    llt_.matrixU().solveInPlace(top);
+    x.tail(diagonal_tail).setZero();
+    q_ = static_cast<int>(diagonal_tail);
+    have_j = true;
+  }
   while (true) {
     // The most violated constraint.
     s_.noalias() = h - G * x;
@@ -54,14 +82,22 @@ QPStatus DualActiveSetSolver::solve(const Eigen::MatrixXd& P, const Eigen::Vecto
     double worst = 0.0;
     for (Eigen::Index i = 0; i < m; ++i) {
       if (is_active_[i]) continue;
-      const double tol = 1e-10 * (1.0 + std::abs(h[i]) + row_norm[i] * x_scale);
-      const double scaled = s_[i] / (1.0 + std::abs(h[i]) + row_norm[i] * x_scale);
-      if (s_[i] < -tol && scaled < worst) {
+      const double scale = 1.0 + std::abs(h[i]) + row_norm_[i] * x_scale;
+      const double scaled = s_[i] / scale;
+      if (scaled < -1e-10 && scaled < worst) {
         worst = scaled;
         p = i;
       }
     }
     if (p < 0) return QPStatus::kOptimal;
+    if (!have_j) {  // J = L^-T = blockdiag(U_head^-1, diag(p_tail)^-1/2), needed from here on
+      J_.setZero(k, k);
+      auto top = J_.topLeftCorner(head, head);
+      top.setIdentity();
+      llt_.matrixU().solveInPlace(top);
+      J_.diagonal().tail(diagonal_tail) = p_tail.cwiseSqrt().cwiseInverse();
+      have_j = true;
+    }
     double u_plus = 0.0;  // multiplier of p
     // Step 2: move until p is satisfied, dropping blocking constraints.
     while (true) {

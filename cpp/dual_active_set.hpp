@@ -12,9 +12,14 @@ enum class QPStatus : int { kOptimal = 0, kInfeasible = 1, kMaxIterations = 2, k
 /// minimise 1/2 x^T P x + c^T x subject to G x <= h, for a symmetric positive definite P.
 class DualActiveSetSolver {
  public:
-  /// Solves the problem; `x` receives the solution. `G` is (m, k), `h` (m,).
+  /// Solves the problem; `x` receives the solution. `G` is (m, k), `h` (m,). The last
+  /// `diagonal_tail` variables must have a diagonal block of P, uncoupled from the others (the
+  /// limit slacks): only the leading block is factorised. If `tail_bounds_row` >= 0, rows
+  /// tail_bounds_row .. tail_bounds_row + diagonal_tail - 1 of G are the bounds x_tail >= 0
+  /// (row j is -e_j); the solver then starts with them active when that is the reduced optimum.
   QPStatus solve(const Eigen::MatrixXd& P, const Eigen::VectorXd& c, const Eigen::MatrixXd& G,
-                 const Eigen::VectorXd& h, Eigen::VectorXd& x);
+                 const Eigen::VectorXd& h, Eigen::VectorXd& x, Eigen::Index diagonal_tail = 0,
+                 Eigen::Index tail_bounds_row = -1);
 
   int iterations() const { return iterations_; }
   /// Number of constraints active at the solution.
@@ -30,7 +35,7 @@ class DualActiveSetSolver {
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::MatrixXd J_;  // L^-T, then rotated: J^T N = [R; 0] for the active normals N
   Eigen::MatrixXd R_;  // upper triangular, first q_ columns used
-  Eigen::VectorXd d_, z_, r_, u_, s_;
+  Eigen::VectorXd d_, z_, r_, u_, s_, row_norm_;
   Eigen::VectorXi active_;
   Eigen::Matrix<bool, Eigen::Dynamic, 1> is_active_;
   int q_ = 0;

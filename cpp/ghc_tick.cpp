@@ -100,7 +100,9 @@ GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_id
   target_ = VectorXd::Zero(m_);
   error_ = VectorXd::Zero(m_);
   projector_.assign(nt, MatrixXd::Identity(n_, n_));
-  x_task_.assign(nt, MatrixXd::Zero(n_, n_ + 1));
+  task_llt_.resize(nt);
+  y_task_.assign(nt, MatrixXd::Zero(n_, n_));
+  z_task_.assign(nt, VectorXd::Zero(n_));
   upper_is_position_.setConstant(n_, false);
   lower_is_position_.setConstant(n_, false);
 }
@@ -278,25 +280,28 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   const double w_t = settings_.torque_regularization;
   const double dt = settings_.dt;
   const MatrixXd& M = dynamics_.mass_matrix;
-  // Per task: D_i = J_i^T J_i + w_r I, b_i = J_i^T y_i - w_r d v; X_i = D_i^-1 [P_i, b_i].
-  MatrixXd W = MatrixXd::Zero(n_, n_);
+  // Per task: D_i = J_i^T J_i + w_r I = L_i L_i^T, b_i = J_i^T y_i - w_r d v;
+  // Y_i = L_i^-1 P_i and z_i = L_i^-1 b_i, so that W = sum_i P_i D_i^-1 P_i = sum_i Y_i^T Y_i and
+  // qdd0 = sum_i P_i D_i^-1 b_i = sum_i Y_i^T z_i.
+  W_.setZero(n_, n_);
   qdd0_.setZero(n_);
-  MatrixXd D(n_, n_);
-  MatrixXd rhs(n_, n_ + 1);
   for (int i = 0; i < nt; ++i) {
     const auto Ji = jacobian_.middleRows(row_start_[i], tasks_[i].dim);
     const auto yi = target_.segment(row_start_[i], tasks_[i].dim);
-    D.noalias() = Ji.transpose() * Ji;
-    D.diagonal().array() += w_r;
-    rhs.leftCols(n_) = projector_[i];
-    rhs.col(n_).noalias() = Ji.transpose() * yi;
-    rhs.col(n_) -= (w_r * settings_.damping) * v;
-    llt_.compute(D);
-    x_task_[i] = llt_.solve(rhs);
-    W.noalias() += projector_[i] * x_task_[i].leftCols(n_);
-    qdd0_.noalias() += projector_[i] * x_task_[i].col(n_);
+    D_.noalias() = Ji.transpose() * Ji;
+    D_.diagonal().array() += w_r;
+    task_llt_[i].compute(D_);
+    const auto L = task_llt_[i].matrixL();
+    y_task_[i] = projector_[i];
+    L.solveInPlace(y_task_[i]);
+    z_task_[i].noalias() = Ji.transpose() * yi;
+    z_task_[i] -= (w_r * settings_.damping) * v;
+    L.solveInPlace(z_task_[i]);
+    W_.selfadjointView<Eigen::Lower>().rankUpdate(y_task_[i].transpose());
+    qdd0_.noalias() += y_task_[i].transpose() * z_task_[i];
   }
-  W = 0.5 * (W + W.transpose()).eval();
+  MatrixXd& W = W_;
+  W = W.selfadjointView<Eigen::Lower>();
   // W = L L^T: qdd = qdd0 + L xi and the tasks' part of the cost is ||xi||^2.
   // A pivot (or eigenvalue) below kRankCut times nt / w_r, a bound on W's eigenvalues
   // (P_i <= I, D_i^-1 <= I / w_r), counts as zero: W's rounding in the directions every
@@ -372,7 +377,7 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
     for (int j = 0; j < ns; ++j) G_(row++, r + j) = -1.0;  // s >= 0
   }
   const auto t_qp = std::chrono::steady_clock::now();
-  const QPStatus status = qp_.solve(P_, c_, G_, h_, x_);
+  const QPStatus status = qp_.solve(P_, c_, G_, h_, x_, ns, has_limits_ ? rows - ns : -1);
   qp_time_ = seconds_since(t_qp);
   if (status != QPStatus::kOptimal) {
     switch (status) {
@@ -447,8 +452,10 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   Eigen::Map<VectorXd>(out + layout_.tau, n_) = tau;
   Eigen::Map<VectorXd>(out + layout_.qdd, n_) = qdd_;
   for (int i = 0; i < nt; ++i) {
-    Eigen::Map<VectorXd>(out + layout_.qdd_task + i * n_, n_) =
-        x_task_[i].col(n_) + x_task_[i].leftCols(n_) * mu;
+    VectorXd ui = z_task_[i];  // u_i = D_i^-1 (b_i + P_i mu) = L_i^-T (z_i + Y_i mu)
+    ui.noalias() += y_task_[i] * mu;
+    task_llt_[i].matrixU().solveInPlace(ui);
+    Eigen::Map<VectorXd>(out + layout_.qdd_task + i * n_, n_) = ui;
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         out + layout_.projectors + i * n_ * n_, n_, n_) = projector_[i];
     const int row = row_start_[i], dim = tasks_[i].dim;

@@ -116,7 +116,10 @@ class GHCTick {
   VectorXd upper_, lower_;
   Eigen::Matrix<bool, Eigen::Dynamic, 1> upper_is_position_, lower_is_position_;
   std::vector<MatrixXd> projector_;
-  std::vector<MatrixXd> x_task_;  // D_i^-1 [P_i, b_i]
+  std::vector<Eigen::LLT<MatrixXd>> task_llt_;  // D_i = J_i^T J_i + w_r I = L_i L_i^T
+  std::vector<MatrixXd> y_task_;                // L_i^-1 P_i
+  std::vector<VectorXd> z_task_;                // L_i^-1 b_i
+  MatrixXd W_, D_;
   MatrixXd factor_;               // L, (n, r)
   VectorXd qdd0_, qdd_, xi_;
   MatrixXd P_, G_;
