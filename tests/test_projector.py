@@ -5,8 +5,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-import ghc_gym.controller.projector as projector
-from ghc_gym.controller import generalized_projector, generalized_projectors, orthonormal_basis
+from ghc_gym.controller import _engine, generalized_projector, generalized_projectors, orthonormal_basis
 from ghc_gym.controller.projector import DEFAULT_EPS
 
 seeds = st.integers(0, 2**32 - 1)
@@ -150,7 +149,8 @@ def test_continuous_where_two_priorities_cross(seed, x, n):
     dep=st.integers(0, 4),
     mode=st.sampled_from(["strict", "random", "mixed"]),
 )
-def test_fast_path_equals_algorithms_1_and_2(seed, dims, n, dep, mode):
+def test_compiled_projectors_equal_algorithms_1_and_2(seed, dims, n, dep, mode):
+    """The compiled engine's Algorithms 1 and 2 against the plain ones, on well-separated stacks."""
     rng = np.random.default_rng(seed)
     nt = len(dims)
     m = sum(dims)
@@ -169,17 +169,11 @@ def test_fast_path_equals_algorithms_1_and_2(seed, dims, n, dep, mode):
     row_task = np.repeat(np.arange(nt), dims)
     for i in range(nt):
         assume(well_separated(J[np.argsort(-alpha[i, row_task], kind="stable")]))
-    # Both fast paths: Householder QR through LAPACK, and Gram-Schmidt without it.
-    saved = projector._dgeqrf
-    try:
-        for lapack in (saved, None):
-            projector._dgeqrf = lapack
-            fast = generalized_projectors(J, alpha, dims)
-            for i in range(nt):
-                ref = generalized_projector(J, alpha[i, row_task])
-                np.testing.assert_allclose(fast[i], ref, atol=1e-10)
-    finally:
-        projector._dgeqrf = saved
+    compiled = _engine.generalized_projectors(np.ascontiguousarray(J), alpha, dims, DEFAULT_EPS)
+    reference = generalized_projectors(J, alpha, dims)
+    for i in range(nt):
+        np.testing.assert_allclose(reference[i], generalized_projector(J, alpha[i, row_task]), atol=0)
+        np.testing.assert_allclose(compiled[i], reference[i], atol=1e-10)
 
 
 def test_invalid_inputs():

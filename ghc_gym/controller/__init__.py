@@ -21,6 +21,7 @@ from ghc_gym.controller.projector import (
     DEFAULT_EPS,
     generalized_projector,
     generalized_projectors,
+    null_space_basis,
     orthonormal_basis,
 )
 from ghc_gym.controller.qp import DEFAULT_SOLVER, QuadraticProblem, available_solvers
@@ -94,6 +95,7 @@ __all__ = [
     "generalized_projectors",
     "make_controller",
     "next_velocity_bounds",
+    "null_space_basis",
     "orthonormal_basis",
     "parse_hierarchy",
     "strict_levels",

@@ -1,11 +1,11 @@
-"""The interface and QP assembly shared by the GHC, HQP and weighted-QP controllers.
+"""The interface shared by the GHC, HQP and weighted-QP controllers, and their formulation.
 
 Every controller solves for joint accelerations with the torque eliminated through the equation
 of motion ``M qdd + h = tau + J_c^T w``: the decision variables are acceleration variables ``u``
 (the per-task ``qdd'_i`` for GHC, ``qdd`` itself for the baselines) with ``qdd = S u``, and one
 slack per joint for the velocity and braking-distance rows. The torque follows as
 ``tau = M S u + h - J_c^T w``, so the equation of motion holds exactly and the torque bounds are
-linear rows on ``u``.
+linear rows on ``u`` (:mod:`ghc_gym.controller.assembly`).
 
 Cost terms common to all controllers (``w_r`` = ``regularization``, ``d`` = ``damping``):
 
@@ -18,129 +18,54 @@ Cost terms common to all controllers (``w_r`` = ``regularization``, ``d`` = ``da
   a steady-state error under gravity.
 * ``slack_weight * sum(s) + sum(s^2)`` on the slacks (an exact L1 penalty: the slacks are zero
   whenever the limits can be met).
+
+A controller is a *description* (model, tasks, limits, weights) and runs on an *engine*: the
+reference engine (this module, :mod:`~ghc_gym.controller.assembly`, :mod:`~ghc_gym.controller.qp`
+and the controllers' ``_solve``: numpy, any qpsolvers backend) or, for GHC with the built-in
+tasks, the compiled one (:mod:`ghc_gym.controller.compiled`).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from ghc_gym.controller._linalg import solve_spd
+from ghc_gym.controller import assembly
 from ghc_gym.controller.compiled import COMPILED_SOLVER, CompiledEngine, unsupported_reason
+from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.limits import JointLimits, VelocityBounds, next_velocity_bounds
 from ghc_gym.controller.model import RobotModel, RobotState
 from ghc_gym.controller.priorities import validate_alpha
 from ghc_gym.controller.projector import DEFAULT_EPS
-from ghc_gym.controller.qp import DEFAULT_SOLVER, QPResult, QPSolver, QuadraticProblem, check_solver
+from ghc_gym.controller.qp import (
+    DEFAULT_SOLVER,
+    QPResult,
+    QuadraticProblem,
+    check_solver,
+    check_solver_options,
+    solve,
+)
 from ghc_gym.controller.tasks import Task, TaskTerms
 
-__all__ = ["ControlDiagnostics", "ControlOutput", "Controller"]
+__all__ = ["ENGINES", "ControlDiagnostics", "ControlOutput", "Controller"]
 
 #: The engines a controller can run on (see :class:`Controller`).
 ENGINES = ("auto", "compiled", "reference")
 
+#: A bound counts as active within this distance of it [rad/s; N m times max(1, tau_max)].
 _ACTIVE_TOL = 1e-6
 #: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
 #: (covers HQP's cascade margin).
 _TORQUE_TOL = 1e-4
 
 
-@dataclass
-class ControlDiagnostics:
-    """What happened in one control tick.
-
-    Attributes:
-        controller: controller name (``"ghc"``, ``"hqp"``, ``"weighted"``).
-        solver: qpsolvers backend.
-        status: ``"optimal"``, or ``"optimal (k QP retried)"`` when k QPs needed the backend's
-            second settings (:data:`~ghc_gym.controller.qp.SOLVER_RETRY`); failures raise
-            :class:`~ghc_gym.controller.errors.QPSolveError`.
-        n_qp: number of QPs solved (HQP: one per priority level).
-        solve_time: time spent in the solver [s].
-        compute_time: time of the whole tick [s].
-        phase_times: seconds spent per phase: dynamics, tasks, projectors, assembly, solve
-            (the solver calls and the recovery of the variables from their solution).
-        qdd: ``(n,)`` joint accelerations [rad/s^2].
-        qdd_task: ``(nt, n)``: GHC: the intermediate accelerations ``qdd'_i``; HQP: the solution
-            of the level that holds task ``i`` (NaN for deleted tasks); weighted: ``qdd`` per row.
-        task_errors: ``(nt,)`` norms of the task errors ``x* - x``.
-        acceleration_errors: ``(nt,)`` norms of ``J_i qdd + Jdot_i v - xdd_i^d``.
-        slack: ``(n,)`` excess of the next velocity over its bound [rad/s], zero when the limits
-            hold.
-        active_limits: names of the bounds active at the solution, e.g. ``"tau_max[joint2]"``,
-            ``"v_max[joint1]"``, ``"q_min[joint4]"`` (braking-distance row).
-        projectors: ``(nt, n, n)`` generalized projectors (GHC only, else None).
-        levels: priority levels used (HQP only, else None).
-        weights: ``(nt,)`` task weights (weighted QP only, else None).
-        engine: the engine that computed the tick, ``"compiled"`` or ``"reference"``.
-        solver_iterations: iterations of the compiled engine's active-set solver (constraints
-            added and dropped), None on the reference engine.
-    """
-
-    controller: str
-    solver: str
-    status: str
-    n_qp: int
-    solve_time: float
-    compute_time: float
-    phase_times: dict[str, float]
-    qdd: np.ndarray
-    qdd_task: np.ndarray
-    task_errors: np.ndarray
-    acceleration_errors: np.ndarray
-    slack: np.ndarray
-    active_limits: tuple[str, ...]
-    projectors: np.ndarray | None = None
-    levels: list[list[int]] | None = None
-    weights: np.ndarray | None = None
-    engine: str = "reference"
-    solver_iterations: int | None = None
-
-
-@dataclass
-class ControlOutput:
-    """Torques and diagnostics of one tick.
-
-    Attributes:
-        tau: ``(n,)`` joint torques [N m], finite and within the torque bounds.
-        diagnostics: see :class:`ControlDiagnostics`.
-    """
-
-    tau: np.ndarray
-    diagnostics: ControlDiagnostics
-
-
-@functools.lru_cache(maxsize=8)
-def _no_contact(n: int) -> np.ndarray:
-    """``(n,)`` read-only zeros: the contact torque without a contact."""
-    zeros = np.zeros(n)
-    zeros.flags.writeable = False
-    return zeros
-
-
 class _Tick:
-    """Per-tick quantities shared by the assembly helpers."""
-
-    __slots__ = (
-        "_jacobian",
-        "_target",
-        "alpha",
-        "bounds",
-        "contact_torque",
-        "n_lo",
-        "n_up",
-        "state",
-        "targets",
-        "terms",
-        "times",
-    )
+    """The state of one tick: dynamics, task terms, priorities, contact and velocity bounds."""
 
     def __init__(
         self,
@@ -149,48 +74,27 @@ class _Tick:
         alpha: np.ndarray,
         contact_torque: np.ndarray,
         bounds: VelocityBounds,
-        times: dict[str, float] | None = None,
     ) -> None:
         self.state = state
         self.terms = terms
         self.alpha = alpha
         self.contact_torque = contact_torque  # J_c^T w [N m]
         self.bounds = bounds
-        self.times = {} if times is None else times
+        self.times: dict[str, float] = {}
         #: Right-hand sides ``xdd^d - Jdot v`` of the tasks' least-squares terms.
         self.targets = [term.desired_acceleration - term.drift for term in terms]
-        #: Number of finite upper / lower velocity bounds (rows of the QP); a finite sum of
-        #: squares means that all are finite.
-        n = bounds.upper.shape[0]
-        upper, lower = bounds.upper, bounds.lower
-        self.n_up = n if math.isfinite(upper.dot(upper)) else int(np.count_nonzero(np.isfinite(upper)))
-        self.n_lo = n if math.isfinite(lower.dot(lower)) else int(np.count_nonzero(np.isfinite(lower)))
-        self._jacobian: np.ndarray | None = None
-        self._target: np.ndarray | None = None
+        #: ``(m, n)`` the tasks' Jacobians stacked (eq. 10).
+        self.jacobian = np.concatenate([term.jacobian for term in terms])
 
-    @property
-    def jacobian(self) -> np.ndarray:
-        """``(m, n)`` the tasks' Jacobians stacked (eq. 10)."""
-        if self._jacobian is None:
-            self._jacobian = np.concatenate([term.jacobian for term in self.terms])
-        return self._jacobian
 
-    @property
-    def target(self) -> np.ndarray:
-        """``(m,)`` the targets stacked."""
-        if self._target is None:
-            self._target = np.concatenate(self.targets)
-        return self._target
-
-    @property
-    def up(self) -> np.ndarray:
-        """``(n,)`` bool: finite upper velocity bound."""
-        return np.isfinite(self.bounds.upper)
-
-    @property
-    def lo(self) -> np.ndarray:
-        """``(n,)`` bool: finite lower velocity bound."""
-        return np.isfinite(self.bounds.lower)
+def _number(label: str, value: float, *, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise TypeError(f"{label} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+        kind = "positive" if positive else "non-negative"
+        raise ValueError(f"{label} must be a {kind} finite number, got {value!r}")
+    return value
 
 
 class Controller(ABC):
@@ -210,7 +114,9 @@ class Controller(ABC):
         damping: ``d`` [s^-1], the viscous damping the regularization pulls towards.
         slack_weight: linear penalty on the limit slacks.
         eps: dependence threshold of Algorithm 1.
-        solver_options: extra keyword arguments for the backend.
+        solver_options: settings of the reference engine's backend, checked against it here
+            (:func:`~ghc_gym.controller.qp.check_solver_options`); the compiled engine's solver
+            takes none.
         engine: ``"auto"`` (the compiled engine where it supports the controller, its tasks and
             the solver, the reference engine otherwise), ``"compiled"`` (raises ValueError with
             the reason if it cannot run) or ``"reference"`` (numpy, any qpsolvers backend). The
@@ -239,6 +145,8 @@ class Controller(ABC):
         if not isinstance(model, RobotModel):
             raise TypeError(f"model must be a RobotModel, got {type(model).__name__}")
         self.model = model
+        if isinstance(tasks, Task) or not isinstance(tasks, Sequence):
+            raise TypeError(f"tasks must be a sequence of Task, got {tasks!r}")
         self.tasks = list(tasks)
         if not self.tasks:
             raise ValueError("tasks must name at least one task")
@@ -247,45 +155,29 @@ class Controller(ABC):
         names = [t.name for t in self.tasks]
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
+        if limits is not None and not isinstance(limits, JointLimits):
+            raise TypeError(f"limits must be a JointLimits or None, got {type(limits).__name__}")
         if limits is not None and limits.n != model.nv:
             raise ValueError(f"limits are for {limits.n} joints, the model has {model.nv}")
         self.limits = limits
-        for label, value in (("dt", dt), ("regularization", regularization), ("slack_weight", slack_weight)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{label} must be a positive finite number, got {value!r}")
-        if not np.isfinite(damping) or damping < 0:
-            raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
-        self.dt = float(dt)
-        if engine not in ENGINES:
+        self.dt = _number("dt", dt, positive=True)
+        self.regularization = _number("regularization", regularization, positive=True)
+        self.torque_regularization = _number(
+            "torque_regularization",
+            regularization if torque_regularization is None else torque_regularization,
+            positive=False,
+        )
+        self.damping = _number("damping", damping, positive=False)
+        self.slack_weight = _number("slack_weight", slack_weight, positive=True)
+        self.eps = _number("eps", eps, positive=True)
+        if not isinstance(engine, str) or engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
         if solver is not None and not isinstance(solver, str):
             raise TypeError(f"solver must be a solver name or None, got {solver!r}")
         if solver_options is not None and not isinstance(solver_options, dict):
             raise TypeError(f"solver_options must be a dict or None, got {solver_options!r}")
-        self.regularization = float(regularization)
-        if torque_regularization is None:
-            torque_regularization = regularization
-        if not np.isfinite(torque_regularization) or torque_regularization < 0:
-            raise ValueError(
-                f"torque_regularization must be finite and non-negative, got {torque_regularization!r}"
-            )
-        self.torque_regularization = float(torque_regularization)
-        self.damping = float(damping)
-        self.slack_weight = float(slack_weight)
-        self.eps = float(eps)
-        if not math.isfinite(self.eps) or self.eps <= 0.0:
-            raise ValueError(f"eps must be a positive finite number, got {eps!r}")
         self.solver_options = dict(solver_options or {})
         self.task_dims = np.array([t.dim for t in self.tasks], dtype=int)
-        self._dims = tuple(self.task_dims.tolist())
-        self._jacobian_shapes = [(t.dim, model.nv) for t in self.tasks]
-        starts = np.concatenate([[0], np.cumsum(self.task_dims)[:-1]])
-        self._task_starts = starts if np.all(self.task_dims > 0) else None
-        # One solver (and workspace) per QP of a tick, rebuilt if solver or options change.
-        self._solvers: dict[tuple[int, str], QPSolver] = {}
-        self._solver_key: tuple | None = None
-        self._templates: dict[tuple, tuple] = {}
-        self._thresholds: tuple | None = None
         self._valid_alpha = b""
         self._retried = 0  # QPs of the current tick solved only by a second attempt
         self._compiled: CompiledEngine | None = None
@@ -301,17 +193,12 @@ class Controller(ABC):
             self._compiled = CompiledEngine(self)
         else:
             self.solver = check_solver(DEFAULT_SOLVER if solver is None else solver)
+            check_solver_options(self.solver, self.solver_options)
 
     @property
     def engine(self) -> str:
         """The engine that computes the ticks: ``"compiled"`` or ``"reference"``."""
         return "reference" if self._compiled is None else "compiled"
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_solvers"] = {}  # solver workspaces are rebuilt on use
-        state["_solver_key"] = None
-        return state
 
     @property
     def n_tasks(self) -> int:
@@ -351,62 +238,45 @@ class Controller(ABC):
             Torques and diagnostics.
 
         Raises:
-            ValueError: invalid inputs.
+            TypeError: an argument that is not an array of numbers.
+            ValueError: an argument of the wrong shape or not finite.
             QPSolveError: the QP could not be solved.
         """
         start = time.perf_counter()
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
-        # A finite sum of squares means finite entries (cheap); else the exact test.
-        if not math.isfinite(q.dot(q) + v.dot(v)) and not (np.isfinite(q).all() and np.isfinite(v).all()):
-            raise ValueError("q and v must be finite")
-        alpha = np.array(alpha, dtype=float)
+        n = self.model.nv
+        q = self._joint_vector("q", q, n)
+        v = self._joint_vector("v", v, n)
+        alpha = np.asarray(alpha, dtype=float)
         if alpha.shape != (self.n_tasks, self.n_tasks) or alpha.tobytes() != self._valid_alpha:
             alpha = validate_alpha(alpha, self.n_tasks)
             self._valid_alpha = alpha.tobytes()  # the same matrix again needs no checks
         contact_torque = self._contact_torque(contact_jacobian, contact_wrench)
         if self._compiled is not None:
-            contact = None if contact_jacobian is None else contact_torque
-            return self._compiled.output(q, v, alpha, contact, start)
-        tick = self._build_tick(q, v, alpha, contact_torque, start)
-        state, terms = tick.state, tick.terms
+            return self._compiled.output(q, v, alpha, contact_torque, start)
+        tick = self._build_tick(q, v, alpha, np.zeros(n) if contact_torque is None else contact_torque)
         self._retried = 0
         qdd, qdd_task, slack, n_qp, solve_time, extra = self._solve(tick)
+        state = tick.state
         M = state.mass_matrix
-        tau = M.dot(qdd)
-        tau += state.bias
-        if contact_jacobian is not None:
-            tau -= contact_torque
-        values = tau.tolist()  # Python floats: cheaper than numpy for n values
-        if not all(map(math.isfinite, values)):  # solve() already rejects non-finite solutions
+        tau = M @ qdd + state.bias - tick.contact_torque
+        if not np.all(np.isfinite(tau)):
             raise ValueError("non-finite torque computed; inputs were probably ill-conditioned")
         if self.limits is not None and self.limits.torque:
             # The bounds are hard rows of the QP: only solver tolerance (and HQP's cascade margin)
             # may remain.
             tau_max = self.limits.tau_max
-            _, _, bound, accepted = self._torque_thresholds(self.limits)
-            excess = max(abs(t) - b for t, b in zip(values, bound, strict=True))
-            if excess > _TORQUE_TOL * n_qp + accepted:
+            excess = float(np.max(np.abs(tau) - tau_max))
+            if excess > _TORQUE_TOL * n_qp + 1e-6 * float(np.max(tau_max)):
                 raise QPSolveError(
                     f"solver {self.solver!r} returned torques {excess:.3g} N m past their bounds",
                     None,
                     None,
                     self.solver,
                 )
-            if excess > 0.0:
-                # Clip the solver-tolerance excess and keep the equation of motion exact.
-                clipped = np.minimum(tau, tau_max)
-                np.maximum(clipped, -tau_max, out=clipped)
-                qdd = qdd + solve_spd(M, clipped - tau)
+            if excess > 0.0:  # clip the solver-tolerance excess and keep the equation of motion exact
+                clipped = np.clip(tau, -tau_max, tau_max)
+                qdd = qdd + np.linalg.solve(M, clipped - tau)
                 tau = clipped
-        if self._task_starts is not None:  # every task has rows: reduce the stacked residual
-            residual = tick.jacobian.dot(qdd)
-            residual -= tick.target
-            residual *= residual
-            acc_errors = np.sqrt(np.add.reduceat(residual, self._task_starts))
-        else:
-            errors = [t.jacobian.dot(qdd) - y for t, y in zip(terms, tick.targets, strict=True)]
-            acc_errors = np.array([math.sqrt(e.dot(e)) for e in errors])
         diag = ControlDiagnostics(
             controller=self.name,
             solver=self.solver,
@@ -417,10 +287,14 @@ class Controller(ABC):
             phase_times=tick.times,
             qdd=qdd,
             qdd_task=qdd_task,
-            task_errors=np.array([math.sqrt(t.error.dot(t.error)) for t in terms]),
-            acceleration_errors=acc_errors,
+            task_errors=np.array([np.linalg.norm(t.error) for t in tick.terms]),
+            acceleration_errors=np.array(
+                [np.linalg.norm(t.jacobian @ qdd - y) for t, y in zip(tick.terms, tick.targets, strict=True)]
+            ),
             slack=slack,
             active_limits=self._active_limits(tick, qdd, tau),
+            engine="reference",
+            retries=self._retried,
             **extra,
         )
         diag.compute_time = time.perf_counter() - start
@@ -431,33 +305,31 @@ class Controller(ABC):
         """Return qdd, qdd_task, slack [rad/s], number of QPs, solve time and extra diagnostics."""
 
     # ------------------------------------------------------------------ helpers
-    def _build_tick(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        alpha: np.ndarray,
-        contact_torque: np.ndarray,
-        start: float | None = None,
-    ) -> _Tick:
-        """Dynamics, task terms and velocity bounds of one tick (inputs already validated).
+    @staticmethod
+    def _joint_vector(label: str, value: np.ndarray, n: int) -> np.ndarray:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"{label} must be an array of {n} numbers, got {value!r}") from None
+        if arr.shape != (n,):
+            raise ValueError(f"{label} must have shape ({n},), got {arr.shape}")
+        # A finite sum of squares means finite entries (cheap); else the exact test.
+        if not math.isfinite(arr.dot(arr)) and not np.isfinite(arr).all():
+            raise ValueError(f"{label} must be finite, got {value!r}")
+        return arr
 
-        Args:
-            q: ``(n,)`` joint positions [rad].
-            v: ``(n,)`` joint velocities [rad/s].
-            alpha: ``(nt, nt)`` valid priority matrix.
-            contact_torque: ``(n,)`` ``J_c^T w``.
-            start: ``time.perf_counter()`` at the start of the tick (the dynamics phase time
-                counts from it); now by default.
-        """
-        start = time.perf_counter() if start is None else start
+    def _build_tick(
+        self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray
+    ) -> _Tick:
+        """Dynamics, task terms and velocity bounds of one tick (inputs already validated)."""
+        start = time.perf_counter()
         state = self.model.compute(q, v)
         t_dyn = time.perf_counter()
         n = self.model.nv
         terms = [task.terms(state, self.dt) for task in self.tasks]
-        if [term.jacobian.shape for term in terms] != self._jacobian_shapes:
-            for task, term in zip(self.tasks, terms, strict=True):
-                if term.jacobian.shape != (task.dim, n):
-                    raise ValueError(f"task {task.name!r} returned a Jacobian of shape {term.jacobian.shape}")
+        for task, term in zip(self.tasks, terms, strict=True):
+            if term.jacobian.shape != (task.dim, n):
+                raise ValueError(f"task {task.name!r} returned a Jacobian of shape {term.jacobian.shape}")
         if self.limits is not None:
             bounds = next_velocity_bounds(self.limits, q, v)
         else:
@@ -469,10 +341,11 @@ class Controller(ABC):
         tick.times["tasks"] = time.perf_counter() - t_dyn
         return tick
 
-    def _contact_torque(self, jac: np.ndarray | None, wrench: np.ndarray | None) -> np.ndarray:
+    def _contact_torque(self, jac: np.ndarray | None, wrench: np.ndarray | None) -> np.ndarray | None:
+        """``J_c^T w`` [N m], or None without a contact."""
         n = self.model.nv
         if jac is None and wrench is None:
-            return _no_contact(n)
+            return None
         if jac is None or wrench is None:
             raise ValueError("contact_jacobian and contact_wrench must be given together")
         J = np.asarray(jac, dtype=float)
@@ -497,7 +370,7 @@ class Controller(ABC):
         fixed_slack: np.ndarray | None = None,
         margin: float = 0.0,
     ) -> QuadraticProblem:
-        """Assemble the QP over ``x = [u; s]`` with ``qdd = offset + S u``.
+        """The QP over ``x = [u; s]`` with ``qdd = offset + S u`` (:mod:`~ghc_gym.controller.assembly`).
 
         Args:
             tick: per-tick quantities.
@@ -511,235 +384,54 @@ class Controller(ABC):
             margin: added to the inequality right-hand sides (cascades only, solver tolerance).
         """
         state = tick.state
-        n = self.model.nv
-        k = S.shape[1]
-        w_r = self.regularization
-        M = state.mass_matrix
-        MS = M.dot(S)
-        H = np.zeros((k, k))
-        g = np.zeros(k)
-        for R, y, weight in cost_blocks:
-            if weight == 1.0:
-                H += R.T.dot(R)
-                g -= R.T.dot(y)
-            else:
-                H += weight * R.T.dot(R)
-                g -= weight * R.T.dot(y)
-        # w_r ||u_b + d v||^2 per block b (or w_r ||qdd + d v||^2 with an offset) ...
-        if offset is None:
-            H.reshape(-1)[:: k + 1] += w_r
-            g += np.tile(w_r * self.damping * state.v, k // n)
-        else:
-            H += w_r * S.T.dot(S)
-            g += w_r * S.T.dot(offset + self.damping * state.v)
-        # ... and w_tau ||M qdd||^2 = w_tau ||tau - tau_0||^2.
-        w_t = self.torque_regularization
-        if w_t:
-            H += w_t * MS.T.dot(MS)
-            if offset is not None:
-                g += w_t * MS.T.dot(M.dot(offset))
-        return self._assemble(tick, S, MS, H, g, offset, n if with_slack else 0, fixed_slack, margin)
-
-    def _assemble(
-        self,
-        tick: _Tick,
-        S: np.ndarray,
-        MS: np.ndarray,
-        H: np.ndarray,
-        g: np.ndarray,
-        offset: np.ndarray | None,
-        ns: int,
-        fixed_slack: np.ndarray | None,
-        margin: float,
-        slack_bounds: bool = False,
-        velocity_units: bool = False,
-    ) -> QuadraticProblem:
-        """The QP of cost ``u^T H u + 2 g^T u`` plus the slack terms, with the limit rows.
-
-        Args:
-            tick: per-tick quantities.
-            S: ``(n, k)`` map from ``u`` to ``qdd`` (without the offset).
-            MS: ``M S``.
-            H: ``(k, k)`` cost matrix on ``u``.
-            g: ``(k,)`` linear cost on ``u``.
-            offset: see :meth:`_qp`.
-            ns: number of slack variables (0 or ``n``).
-            fixed_slack: see :meth:`_qp`.
-            margin: see :meth:`_qp`.
-            slack_bounds: ``s >= 0`` as lower bounds ``lb`` instead of rows of ``G``.
-            velocity_units: the velocity rows multiplied by ``dt``, as bounds on the next
-                velocity change [rad/s] instead of on the acceleration [rad/s^2] (the same
-                constraints, better balanced against the torque rows for an interior-point
-                solver); applied before the margin.
-        """
-        state = tick.state
-        n = self.model.nv
-        k = S.shape[1]
+        n, k = S.shape
+        cost = assembly.objective(
+            S,
+            cost_blocks,
+            state.mass_matrix,
+            state.v,
+            self.regularization,
+            self.torque_regularization,
+            self.damping,
+            offset,
+        )
+        ns = n if with_slack else 0
+        constraints = []
         limits = self.limits
-        torque = limits is not None and limits.torque
-        bounds_only = bool(ns) and slack_bounds
-        n_up, n_lo = tick.n_up, tick.n_lo
-        n_rows = (2 * n if torque else 0) + n_up + n_lo + (0 if bounds_only else ns)
-        P0, q0, G0, lb = self._template(k, ns, bounds_only, n_rows, n_up == n and n_lo == n)
-        P = P0.copy()
-        np.multiply(H, 2.0, out=P[:k, :k])
-        q = q0.copy()
-        np.multiply(g, 2.0, out=q[:k])
-        if n_rows == 0:
-            return QuadraticProblem(P=P, q=q, lb=lb)
-        G = G0.copy()
-        h = np.zeros(n_rows)  # the slack rows' right-hand side stays zero
-        row = 0
-        if torque:
-            h_bias = state.bias - tick.contact_torque
-            if offset is not None:
-                h_bias += state.mass_matrix.dot(offset)
-            G[:n, :k] = MS
-            np.negative(MS, out=G[n : 2 * n, :k])
-            np.subtract(limits.tau_max, h_bias, out=h[:n])
-            np.add(limits.tau_max, h_bias, out=h[n : 2 * n])
-            row = 2 * n
-        if n_up or n_lo:
-            b = tick.bounds
-            v = state.v
-            if n_up == n and n_lo == n:
-                G[row : row + n, :k] = S
-                np.negative(S, out=G[row + n : row + 2 * n, :k])
-                rhs_up = h[row : row + n]
-                rhs_lo = h[row + n : row + 2 * n]
-                np.subtract(b.upper, v, out=rhs_up)
-                np.subtract(v, b.lower, out=rhs_lo)
-                rhs_up /= self.dt
-                rhs_lo /= self.dt
-            else:
-                up, lo = tick.up, tick.lo
-                rhs_up = ((b.upper - v) / self.dt)[up]
-                rhs_lo = ((v - b.lower) / self.dt)[lo]
-                G[row : row + n_up, :k] = S[up]
-                G[row + n_up : row + n_up + n_lo, :k] = -S[lo]
-                if ns:
-                    G[np.arange(row, row + n_up), k + np.flatnonzero(up)] = -1.0
-                    G[np.arange(row + n_up, row + n_up + n_lo), k + np.flatnonzero(lo)] = -1.0
-            if offset is not None:
-                rhs_up -= offset if n_up == n else offset[up]
-                rhs_lo += offset if n_lo == n else offset[lo]
-            if fixed_slack is not None:
-                rhs_up += fixed_slack if n_up == n else fixed_slack[up]
-                rhs_lo += fixed_slack if n_lo == n else fixed_slack[lo]
-            if n_up != n or n_lo != n:
-                h[row : row + n_up] = rhs_up
-                h[row + n_up : row + n_up + n_lo] = rhs_lo
-            if velocity_units:
-                G[row : row + n_up + n_lo] *= self.dt
-                h[row : row + n_up + n_lo] *= self.dt
-            row += n_up + n_lo
-        if margin:
-            h[:row] += margin
-        return QuadraticProblem(P=P, q=q, G=G, h=h, lb=lb)
+        qdd0 = np.zeros(n) if offset is None else offset
+        if limits is not None:
+            if limits.torque:
+                tau_offset = state.mass_matrix @ qdd0 + state.bias - tick.contact_torque
+                MS = state.mass_matrix @ S
+                constraints.append(assembly.torque_constraint(MS, tau_offset, limits.tau_max, ns, margin))
+            constraints.append(
+                assembly.velocity_constraint(S, qdd0, state.v, tick.bounds, self.dt, ns, fixed_slack, margin)
+            )
+            constraints.append(assembly.slack_constraint(k, ns))
+        return assembly.quadratic_program(cost, constraints, ns, self.slack_weight)
 
-    def _template(
-        self,
-        k: int,
-        ns: int,
-        bounds_only: bool,
-        n_rows: int,
-        all_bounds: bool,
-        slack_entry: float = 1.0,
-        unit_cost: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-        """The parts of ``P``, ``q``, ``G`` and ``lb`` that only depend on the dimensions.
-
-        ``P``'s slack block ``2 I``, ``q``'s slack weights, ``G``'s slack columns (``-1`` on the
-        ``s >= 0`` rows, the last ``ns`` rows, and, with ``all_bounds`` (every joint has both
-        velocity bounds), ``-slack_entry`` on the velocity rows), ``lb`` (``-inf`` for ``u``, 0
-        for ``s``, when the slacks are bounds) and, with ``unit_cost``, ``2 I`` in ``P``'s ``u``
-        block. The templates are copied, never handed out, except ``lb``, which is read-only.
-        """
-        limits = self.limits
-        torque = limits is not None and limits.torque
-        key = (k, ns, bounds_only, n_rows, all_bounds, slack_entry, unit_cost, self.slack_weight, torque)
-        cached = self._templates.get(key)
-        if cached is not None:
-            return cached
-        n = self.model.nv
-        size = k + ns
-        P = np.zeros((size, size))
-        if unit_cost:
-            P[:k, :k] = 2.0 * np.eye(k)
-        q = np.zeros(size)
-        G = np.zeros((n_rows, size))
-        lb = None
-        if ns:
-            P[k:, k:] = 2.0 * np.eye(ns)
-            q[k:] = self.slack_weight
-            if bounds_only:
-                lb = np.concatenate([np.full(k, -np.inf), np.zeros(ns)])
-                lb.flags.writeable = False
-            else:
-                G[n_rows - ns :, k:] = -np.eye(ns)
-            if all_bounds:
-                row = 2 * n if torque else 0
-                G[row : row + n, k:] = -slack_entry * np.eye(n)
-                G[row + n : row + 2 * n, k:] = -slack_entry * np.eye(n)
-        self._templates[key] = (P, q, G, lb)
-        return P, q, G, lb
-
-    def _run(self, problem: QuadraticProblem, level: int = 0, slot: str = "") -> QPResult:
-        """Solve with the workspace kept for this QP of the tick (``level``, ``slot``)."""
-        key = (self.solver, self.solver_options)
-        if key != self._solver_key:  # first call, or solver / options changed since
-            self._solvers = {}
-            self._solver_key = (self.solver, dict(self.solver_options))
-        solver = self._solvers.get((level, slot))
-        if solver is None:
-            solver = self._solvers[level, slot] = QPSolver(self.solver, **self.solver_options)
-        result = solver.solve(problem, level)
-        if result.status != "optimal":
+    def _run(self, problem: QuadraticProblem, level: int = 0) -> QPResult:
+        """Solve with the controller's backend and options; count a retry."""
+        result = solve(problem, self.solver, level, **self.solver_options)
+        if result.attempts > 1:
             self._retried += 1
         return result
 
     def _active_limits(self, tick: _Tick, qdd: np.ndarray, tau: np.ndarray) -> tuple[str, ...]:
+        """Names of the bounds active at the solution (the compiled engine lists them alike)."""
         limits = self.limits
         if limits is None:
             return ()
-        # On Python floats: the same IEEE arithmetic as numpy's, cheaper for n values.
         names = self.model.joint_names
         active: list[str] = []
         if limits.torque:
-            at_max, at_min, _, _ = self._torque_thresholds(limits)
-            values = tau.tolist()
-            active += [f"tau_max[{names[j]}]" for j, t in enumerate(values) if t >= at_max[j]]
-            active += [f"tau_min[{names[j]}]" for j, t in enumerate(values) if t <= at_min[j]]
-        v_next = (tick.state.v + self.dt * qdd).tolist()
+            tol = _ACTIVE_TOL * np.maximum(1.0, limits.tau_max)
+            active += [f"tau_max[{names[j]}]" for j in np.flatnonzero(tau >= limits.tau_max - tol)]
+            active += [f"tau_min[{names[j]}]" for j in np.flatnonzero(tau <= tol - limits.tau_max)]
+        v_next = tick.state.v + self.dt * qdd
         b = tick.bounds
-        ub, lb = b.upper.tolist(), b.lower.tolist()
-        upper = [j for j, x in enumerate(v_next) if x >= ub[j] - _ACTIVE_TOL]
-        lower = [j for j, x in enumerate(v_next) if x <= lb[j] + _ACTIVE_TOL]
-        if upper:
-            flags = b.upper_is_position
-            active += [f"{'q_max' if flags[j] else 'v_max'}[{names[j]}]" for j in upper]
-        if lower:
-            flags = b.lower_is_position
-            active += [f"{'q_min' if flags[j] else 'v_min'}[{names[j]}]" for j in lower]
+        for j in np.flatnonzero(v_next >= b.upper - _ACTIVE_TOL):
+            active.append(f"{'q_max' if b.upper_is_position[j] else 'v_max'}[{names[j]}]")
+        for j in np.flatnonzero(v_next <= b.lower + _ACTIVE_TOL):
+            active.append(f"{'q_min' if b.lower_is_position[j] else 'v_min'}[{names[j]}]")
         return tuple(active)
-
-    def _torque_thresholds(self, limits: JointLimits) -> tuple[list[float], list[float], list[float], float]:
-        """Thresholds on the torques, as Python floats, cached per limits object.
-
-        Returns:
-            The torques above / below which a torque bound counts as active, the bounds, and
-            the excess over them accepted beside the solver tolerance (``1e-6 max(tau_max)``).
-        """
-        cached = self._thresholds
-        if cached is not None and cached[0] is limits:
-            return cached[1:]
-        tau_max = limits.tau_max
-        tol = _ACTIVE_TOL * np.maximum(1.0, tau_max)
-        self._thresholds = (
-            limits,
-            (tau_max - tol).tolist(),
-            (tol - tau_max).tolist(),
-            tau_max.tolist(),
-            1e-6 * float(np.max(tau_max)),
-        )
-        return self._thresholds[1:]

@@ -20,10 +20,9 @@ import time
 
 import numpy as np
 
-from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.base import Controller, _Tick
 from ghc_gym.controller.priorities import strict_levels
-from ghc_gym.controller.projector import _null_space
+from ghc_gym.controller.projector import null_space_basis
 
 __all__ = ["HQPController"]
 
@@ -45,10 +44,6 @@ class HQPController(Controller):
 
     name = "hqp"
 
-    @property
-    def _eye(self) -> np.ndarray:
-        return identity(self.model.nv)
-
     def _solve(self, tick: _Tick):
         n = self.model.nv
         nt = self.n_tasks
@@ -66,7 +61,7 @@ class HQPController(Controller):
             first = index == 0
             # An orthonormal basis of the null space of the higher levels' rows (Algorithm 1's
             # dependence test decides their rank).
-            Z = self._eye if first else _null_space(np.concatenate(higher), self.eps)
+            Z = np.eye(n) if first else null_space_basis(np.concatenate(higher), self.eps)
             if Z.shape[1] == 0:  # the higher levels fix qdd completely
                 for i in level:
                     qdd_task[i] = qdd

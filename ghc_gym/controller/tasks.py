@@ -20,7 +20,6 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.model import RobotState
 
 __all__ = [
@@ -262,7 +261,9 @@ class PostureTask(Task):
         if self._no_drift.shape[0] != n:
             self._no_drift = np.zeros(n)
             self._no_drift.flags.writeable = False
-        return TaskTerms(identity(n), self._no_drift, acc, err)
+            self._eye = np.eye(n)
+            self._eye.flags.writeable = False
+        return TaskTerms(self._eye, self._no_drift, acc, err)
 
 
 class ForceTask(Task):

@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 
-from ghc_gym.controller._linalg import identity
 from ghc_gym.controller.base import Controller, _Tick
 from ghc_gym.controller.priorities import validate_alpha
 
@@ -66,7 +65,7 @@ class WeightedQPController(Controller):
             for term, target, w in zip(tick.terms, tick.targets, weights, strict=True)
             if w > 0.0
         ]
-        problem = self._qp(tick, identity(n), blocks, with_slack=self.limits is not None)
+        problem = self._qp(tick, np.eye(n), blocks, with_slack=self.limits is not None)
         t1 = time.perf_counter()
         result = self._run(problem)
         qdd = result.x[:n]

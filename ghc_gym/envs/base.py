@@ -8,13 +8,10 @@ and step MuJoCo. The controller never sees MuJoCo and this layer never builds a 
 
 from __future__ import annotations
 
-import copy
-import math
 from abc import abstractmethod
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -30,12 +27,16 @@ from ghc_gym.controller import (
     parse_hierarchy,
     validate_alpha,
 )
-from ghc_gym.controller.priorities import transition_alpha
 from ghc_gym.envs.actions import PARAMETRIZATIONS, PriorityParametrization
+from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureHandling
+from ghc_gym.envs.observation import Observation
+from ghc_gym.envs.priority_state import PriorityState
 from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
+from ghc_gym.envs.state import EnvState
 from ghc_gym.envs.validation import (
     check_bool,
     check_choice,
+    check_controller_options,
     check_int,
     check_mapping,
     check_real,
@@ -48,63 +49,12 @@ __all__ = ["ACTION_MODES", "GHCEnv"]
 
 ACTION_MODES = ("alpha", "alpha_rate")
 
-#: Joint damping of the safe torque applied when a QP fails, as a multiple of diag(M) [1/s].
-SAFE_DAMPING = 10.0
-#: An episode terminates when a joint exceeds its position limit by this much [rad] ...
-UNSAFE_POSITION_MARGIN = 0.05
-#: ... or its velocity bound by this factor.
-UNSAFE_VELOCITY_FACTOR = 2.0
-#: Bound of unbounded observation entries (errors [m, rad], targets [m], forces [N]).
-OBS_BOUND = 1e3
-#: Upper bound of the observation's last entry, the time since the reset [s].
-OBS_TIME_BOUND = 1e6
 #: Bounds of the simulation and control period [s] ...
 MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
 #: ... and of the policy period ``control_substeps * timestep`` [s].
 MAX_POLICY_PERIOD = 1.0
 #: Largest rendered frame side [px].
 MAX_FRAME_SIZE = 8192
-#: Default of ``max_fallback_ticks``: consecutive QP failures (safe torque) before the episode ends.
-MAX_FALLBACK_TICKS = 50
-#: MuJoCo warnings that mean an unstable simulation (MuJoCo then resets its data inside mj_step).
-UNSTABLE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQACC,
-)
-#: Their counters are consecutive in ``MjData.warning`` (read as one slice every tick).
-_UNSTABLE_SLICE = slice(int(UNSTABLE_WARNINGS[0]), int(UNSTABLE_WARNINGS[-1]) + 1)
-assert [int(w) for w in UNSTABLE_WARNINGS] == list(range(_UNSTABLE_SLICE.start, _UNSTABLE_SLICE.stop))
-#: Controller options of the env's controllers that are numbers (their ranges are checked there).
-_NUMERIC_CONTROLLER_OPTIONS = (
-    "regularization",
-    "torque_regularization",
-    "damping",
-    "slack_weight",
-    "eps",
-    "weight_ratio",
-)
-
-
-#: MuJoCo's state entries in :meth:`GHCEnv.get_state` (with ``time``).
-_MJ_STATE = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "mocap_pos", "mocap_quat")
-
-
-def _object_state(obj: Any) -> dict[str, Any]:
-    """A deep copy of an object's attributes, nested tasks as their own states."""
-    return {
-        key: ("task", _object_state(value)) if isinstance(value, Task) else ("value", copy.deepcopy(value))
-        for key, value in vars(obj).items()
-    }
-
-
-def _restore_object(obj: Any, state: dict[str, Any]) -> None:
-    """Put back what :func:`_object_state` returned, in place (nested tasks keep their identity)."""
-    for key, (kind, value) in state.items():
-        if kind == "task":
-            _restore_object(getattr(obj, key), value)
-        else:
-            setattr(obj, key, copy.deepcopy(value))
 
 
 def _fmt(values: np.ndarray) -> str:
@@ -112,7 +62,7 @@ def _fmt(values: np.ndarray) -> str:
     return np.array2string(np.asarray(values), precision=3, separator=", ")
 
 
-class GHCEnv(gym.Env, EzPickle):
+class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzPickle):
     """Base class of the ghc_gym environments (see the subclasses for tasks and rewards).
 
     Keyword Args:
@@ -208,7 +158,7 @@ class GHCEnv(gym.Env, EzPickle):
         check_choice("parametrization", parametrization, PARAMETRIZATIONS)
         check_bool("allow_deletion", allow_deletion)
         max_rate = check_real("max_rate", max_rate, low=0.0, low_open=True, high=1.0 / timestep, unit="1/s")
-        options = self._check_controller_options(controller, controller_options)
+        options = check_controller_options(controller, controller_options)
         check_bool("report_timing", report_timing)
         check_choice("render_mode", render_mode, self.metadata["render_modes"], allow_none=True)
         width = check_int("width", width, low=1, high=MAX_FRAME_SIZE)
@@ -286,49 +236,6 @@ class GHCEnv(gym.Env, EzPickle):
             strict=strict,
             **self._pickle_kwargs(),
         )
-
-    @property
-    def transition_time(self) -> float:
-        """Duration [s] of the eq. 15 transition to a new command (``"alpha"`` mode).
-
-        Setting it (as :class:`~ghc_gym.envs.HierarchyActions` does) also sets the value a pickled
-        copy is constructed with.
-        """
-        return self._transition_time
-
-    @transition_time.setter
-    def transition_time(self, value: float) -> None:
-        self._transition_time = check_real("transition_time", value, low=0.0, unit="s")
-        if hasattr(self, "_ezpickle_kwargs"):
-            self._ezpickle_kwargs["transition_time"] = self._transition_time
-
-    @staticmethod
-    def _check_controller_options(controller: str, options: Any) -> dict[str, Any]:
-        """``controller_options``: a dict of the controller's own keyword arguments.
-
-        Names are checked against the controller's signature (``dt`` and ``solver`` are set by
-        the env) and numbers for their type; the controller checks their ranges.
-        """
-        import inspect
-
-        cls = CONTROLLERS[controller]
-        names = [
-            name
-            for klass in cls.__mro__
-            if "__init__" in vars(klass)
-            for name, p in inspect.signature(klass.__init__).parameters.items()
-            if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and name not in ("self",))
-        ]
-        env_set = ("self", "model", "tasks", "limits", "dt", "solver")
-        known = [n for n in dict.fromkeys(names) if n not in env_set]
-        out = check_mapping("controller_options", options, known or None)
-        for name in _NUMERIC_CONTROLLER_OPTIONS:
-            if name in out and not (name == "torque_regularization" and out[name] is None):
-                check_real(f"controller_options[{name!r}]", out[name])
-        if "solver_options" in out:
-            label = "controller_options['solver_options']"
-            out["solver_options"] = check_mapping(label, out["solver_options"])
-        return out
 
     # ------------------------------------------------------------------ subclass hooks
     def _scene_builder(self) -> SceneBuilder | None:
@@ -455,89 +362,6 @@ class GHCEnv(gym.Env, EzPickle):
     def time(self) -> float:
         """Simulated time since the reset [s]."""
         return self.sim.time
-
-    def get_state(self) -> dict[str, Any]:
-        """Everything the next steps depend on, so that :meth:`set_state` continues bit-identically.
-
-        Holds MuJoCo's state (``time``, ``qpos``, ``qvel``, ``act``, ``ctrl``, ``qacc_warmstart``,
-        ``mocap_pos``, ``mocap_quat``, plus a copy of its whole data as ``mjdata``, whose derived
-        quantities the next tick reads), the priorities and their eq. 15 transition, every task's
-        targets and internal state (integrators, the force task's contact hysteresis), the
-        fallback count, the env's own state (phases, obstacle motion, measurements) and the state
-        of ``np_random``. Wrappers' counters (the time limit's step count) are not part of it.
-        The dict holds copies and pickles.
-        """
-        data = self.sim.data
-        return {
-            "env": type(self).__name__,
-            "task_names": self.task_names,
-            **{key: np.copy(getattr(data, key)) for key in _MJ_STATE},
-            "time": float(data.time),
-            "mjdata": copy.copy(data),
-            "alpha": self._alpha.copy(),
-            "alpha_from": self._alpha_from.copy(),
-            "alpha_to": self._alpha_to.copy(),
-            "params": self._params.copy(),
-            "transition_start": self._transition_start,
-            "transition_time": self._transition_time,
-            "tasks": {t.name: _object_state(t) for t in self.tasks},
-            "fallback_run": self._fallback_run,
-            "refreshed": self._refreshed_key == (self._episode, data.time),
-            "np_random": copy.deepcopy(self.np_random.bit_generator.state),
-            "extra": copy.deepcopy(self._extra_state()),
-        }
-
-    def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state from :meth:`get_state` of an env built with the same arguments.
-
-        If MuJoCo's named entries (``qpos``, ``qvel``, ...) were changed, they are applied and
-        MuJoCo's derived quantities recomputed (``mj_forward``); otherwise ``mjdata`` is copied
-        back as it was, for a bit-identical continuation.
-
-        Raises:
-            TypeError: ``state`` is not a dict.
-            ValueError: it is missing entries or comes from a different env or robot.
-        """
-        state = check_mapping("state", state, allow_none=False)
-        missing = [k for k in (*_MJ_STATE, "time", "alpha", "tasks", "np_random", "extra") if k not in state]
-        if missing:
-            raise ValueError(f"state is missing {missing}; pass a dict from get_state()")
-        if state.get("env") != type(self).__name__ or tuple(state.get("task_names", ())) != self.task_names:
-            raise ValueError(
-                f"state comes from {state.get('env')!r} with tasks {state.get('task_names')}, "
-                f"not from {type(self).__name__} with tasks {self.task_names}"
-            )
-        data, model = self.sim.data, self.sim.model
-        for key in _MJ_STATE:
-            if np.shape(state[key]) != getattr(data, key).shape:
-                raise ValueError(
-                    f"state[{key!r}] must have shape {getattr(data, key).shape}, got {np.shape(state[key])}"
-                )
-        saved = state.get("mjdata")
-        exact = isinstance(saved, mujoco.MjData) and float(saved.time) == float(state["time"])
-        exact = exact and all(np.array_equal(getattr(saved, k), state[k]) for k in _MJ_STATE)
-        if exact:
-            mujoco.mj_copyData(data, model, saved)
-        else:
-            mujoco.mj_resetData(model, data)
-            for key in _MJ_STATE:
-                getattr(data, key)[...] = state[key]
-            data.time = check_real("state['time']", state["time"], low=0.0)
-            self.sim.forward()
-        self._alpha = validate_alpha(state["alpha"], len(self.tasks), "state['alpha']")
-        self._alpha_from = np.array(state["alpha_from"], dtype=float)
-        self._alpha_to = np.array(state["alpha_to"], dtype=float)
-        self._params = np.array(state["params"], dtype=float)
-        self._transition_start = float(state["transition_start"])
-        self.transition_time = state["transition_time"]
-        for task in self.tasks:
-            _restore_object(task, state["tasks"][task.name])
-        self._fallback_run = int(state["fallback_run"])
-        self.np_random.bit_generator.state = copy.deepcopy(state["np_random"])
-        self._set_extra_state(copy.deepcopy(state["extra"]))
-        self._episode += 1  # cached task errors are stale; the refresh is as it was
-        self._errors_key = None
-        self._refreshed_key = (self._episode, data.time) if state.get("refreshed") else None
 
     def encode_action(self, alpha: np.ndarray | str) -> np.ndarray:
         """Action (``"alpha"`` mode) that commands the priority matrix ``alpha``.
@@ -727,112 +551,6 @@ class GHCEnv(gym.Env, EzPickle):
             self._viewer = None
 
     # ------------------------------------------------------------------ internals
-    def _params_of(self, alpha: np.ndarray) -> np.ndarray:
-        """Parameters of ``alpha`` (``"alpha_rate"`` mode integrates them; it needs them exact)."""
-        if self.action_mode == "alpha_rate":
-            return self.parametrization.encode(alpha)
-        return np.zeros(self.parametrization.size)
-
-    def _command_alpha(self, target: np.ndarray) -> None:
-        """Start an eq. 15 transition to ``target`` unless it is already the target."""
-        if float(np.abs(target - self._alpha_to).max()) <= 1e-9:  # cheaper than np.allclose per tick
-            return
-        self._alpha_from = self._alpha.copy()
-        self._alpha_to = target
-        self._transition_start = self.sim.time
-
-    def _advance_alpha(self, rate: np.ndarray | None) -> None:
-        if rate is not None:
-            self._params = np.clip(self._params + rate * self.sim.dt, 0.0, 1.0)
-            self._alpha = self.parametrization.decode(self._params)
-            return
-        t1 = self._transition_start
-        t2 = t1 + self.transition_time
-        now = self.sim.data.time
-        settled = self._settled
-        # After the transition the priorities stay put: reuse them (no per-tick re-validation).
-        if (
-            settled is not None
-            and now >= t2
-            and settled[0] is self._alpha_from
-            and settled[1] is self._alpha_to
-            and settled[2] == t1
-        ):
-            self._alpha = settled[3]
-            return
-        self._alpha = transition_alpha(self._alpha_from, self._alpha_to, now, t1, t2)
-        self._settled = (self._alpha_from, self._alpha_to, t1, self._alpha) if now >= t2 else None
-
-    def _safe_torque(self) -> np.ndarray:
-        """Gravity and Coriolis compensation with joint damping, saturated (QP failure fallback)."""
-        diag_m = np.diag(self.controller.model.compute(self.sim.q, self.sim.v).mass_matrix)
-        tau = self.sim.bias - SAFE_DAMPING * diag_m * self.sim.v
-        tau = np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.clip(tau, -self.sim.limits.tau_max, self.sim.limits.tau_max)
-
-    @property
-    def failure_penalty(self) -> float:
-        """Reward of the last step of an episode that ends before its time limit.
-
-        The lowest reward a step can pay times the registered episode limit (``max_episode_steps``
-        of :data:`~ghc_gym.envs.registration.ENV_SPECS`): a failed or terminated episode never
-        returns more than one that runs to that limit, so ending early cannot pay.
-        """
-        return self._worst_step_reward() * self._episode_limit()
-
-    def _episode_limit(self) -> int:
-        """The registered step limit of this class (or of the registered class it derives from)."""
-        from ghc_gym.envs.registration import ENV_SPECS
-
-        for cls in type(self).__mro__:
-            for entry_point, steps in ENV_SPECS.values():
-                if entry_point == f"{cls.__module__}:{cls.__name__}":
-                    return steps
-        return 1
-
-    def _checked_step(self, tau: np.ndarray) -> str:
-        """Step MuJoCo once; on an unstable simulation restore the state before it and say why.
-
-        MuJoCo resets its data inside ``mj_step`` when accelerations, velocities or positions blow
-        up (and counts a warning); a non-finite state may also slip through. Either way the state
-        before the step is put back (the episode ends there, never from a reset state).
-
-        Returns:
-            ``""``, or the failure's description.
-        """
-        data = self.sim.data
-        qpos, qvel = self._pre_step
-        np.copyto(qpos, data.qpos)
-        np.copyto(qvel, data.qvel)
-        time = data.time
-        before = data.warning.number[_UNSTABLE_SLICE].tolist()
-        self.sim.step(tau)
-        failure = ""
-        after = data.warning.number[_UNSTABLE_SLICE].tolist()
-        if after != before:
-            grown = [w for w, a, b in zip(UNSTABLE_WARNINGS, after, before, strict=True) if a > b]
-            names = ", ".join(w.name for w in grown)
-            failure = f"unstable simulation: MuJoCo reported {names} and reset its data"
-        elif not math.isfinite(float(data.qpos.dot(data.qpos) + data.qvel.dot(data.qvel))):
-            failure = "non-finite state"
-        if failure:
-            data.qpos[:], data.qvel[:], data.time = qpos, qvel, time
-            self.sim.forward()  # MuJoCo's warning counters keep the record
-        return failure
-
-    def _unsafe(self) -> tuple[bool, str]:
-        q, v = self.sim.q, self.sim.v
-        lim = self.sim.limits
-        # One reduction per check (this runs every tick); numpy's max propagates NaN.
-        over_q = max(float((q - lim.q_max).max()), float((lim.q_min - q).max()))
-        over_v = float((np.abs(v) - UNSAFE_VELOCITY_FACTOR * lim.v_max).max())
-        if not (np.isfinite(over_q) and np.isfinite(over_v)):
-            return True, "non-finite state"
-        if over_q > UNSAFE_POSITION_MARGIN:
-            return True, "joint position limit exceeded"
-        if over_v > 0.0:
-            return True, "joint velocity far beyond its bound"
-        return False, ""
 
     def _refresh(self) -> None:
         """Run :meth:`_before_tick` once per simulated state.
@@ -845,69 +563,7 @@ class GHCEnv(gym.Env, EzPickle):
             self._refreshed_key = key
             self._before_tick()
 
-    def _task_errors(self) -> list[np.ndarray]:
-        """Error vector of each task at the current state (computed once per state).
 
-        The observation, the reward and ``info`` all need them after a step: the dynamics are
-        evaluated once, and again only after the simulation has moved (or been reset).
-        """
-        key = (self._episode, self.sim.data.time)
-        if self._errors_key != key:
-            state = self.controller.model.compute(self.sim.q, self.sim.v)
-            # dt = 0: integrating tasks (force) do not advance their integrators here.
-            self._errors = [t.terms(state, 0.0).error for t in self.tasks]
-            self._errors_key = key
-        return self._errors
 
-    def _named_errors(self) -> dict[str, float]:
-        return {
-            t.name: float(np.linalg.norm(e)) for t, e in zip(self.tasks, self._task_errors(), strict=True)
-        }
 
-    def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Generous finite bounds for the observation.
 
-        Joints +-2 pi rad, velocities +-100 rad/s, errors and env-specific entries +-OBS_BOUND,
-        priorities [0, 1], time [0, OBS_TIME_BOUND].
-        """
-        n = self.robot.n_joints
-        nt = len(self.tasks)
-        extra_low, extra_high = self._extra_observation_bounds()
-        low = np.concatenate(
-            [
-                np.full(n, -2 * np.pi),
-                np.full(n, -100.0),
-                np.full(sum(t.dim for t in self.tasks), -OBS_BOUND),
-                np.zeros(nt * nt),
-                extra_low,
-                [0.0],
-            ]
-        )
-        high = np.concatenate(
-            [
-                np.full(n, 2 * np.pi),
-                np.full(n, 100.0),
-                np.full(sum(t.dim for t in self.tasks), OBS_BOUND),
-                np.ones(nt * nt),
-                extra_high,
-                [OBS_TIME_BOUND],
-            ]
-        )
-        return low, high
-
-    def _extra_observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds of :meth:`_extra_observation` (default: +-OBS_BOUND)."""
-        size = self._extra_observation().size
-        return np.full(size, -OBS_BOUND), np.full(size, OBS_BOUND)
-
-    def _observation(self) -> np.ndarray:
-        return np.concatenate(
-            [
-                self.sim.q,
-                self.sim.v,
-                *self._task_errors(),
-                self._alpha.ravel(),
-                self._extra_observation(),
-                [self.sim.time],
-            ]
-        )

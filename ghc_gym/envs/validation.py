@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "check_controller_options",
     "check_bool",
     "check_choice",
     "check_int",
@@ -218,3 +219,44 @@ def check_mapping(
         if unknown:
             raise ValueError(f"{name} must be {allowed}; unknown keys {unknown}; known: {', '.join(names)}")
     return dict(value)
+
+
+#: Controller options of the env's controllers that are numbers (their ranges are checked there).
+_NUMERIC_CONTROLLER_OPTIONS = (
+    "regularization",
+    "torque_regularization",
+    "damping",
+    "slack_weight",
+    "eps",
+    "weight_ratio",
+)
+
+
+def check_controller_options(controller: str, options: Any) -> dict[str, Any]:
+    """``controller_options``: a dict of the controller's own keyword arguments.
+
+    Names are checked against the controller's signature (``dt`` and ``solver`` are set by
+    the env) and numbers for their type; the controller checks their ranges.
+    """
+    import inspect
+
+    from ghc_gym.controller import CONTROLLERS
+
+    cls = CONTROLLERS[controller]
+    names = [
+        name
+        for klass in cls.__mro__
+        if "__init__" in vars(klass)
+        for name, p in inspect.signature(klass.__init__).parameters.items()
+        if p.kind is p.KEYWORD_ONLY or (p.kind is p.POSITIONAL_OR_KEYWORD and name not in ("self",))
+    ]
+    env_set = ("self", "model", "tasks", "limits", "dt", "solver")
+    known = [n for n in dict.fromkeys(names) if n not in env_set]
+    out = check_mapping("controller_options", options, known or None)
+    for name in _NUMERIC_CONTROLLER_OPTIONS:
+        if name in out and not (name == "torque_regularization" and out[name] is None):
+            check_real(f"controller_options[{name!r}]", out[name])
+    if "solver_options" in out:
+        label = "controller_options['solver_options']"
+        out["solver_options"] = check_mapping(label, out["solver_options"])
+    return out

@@ -1,0 +1,109 @@
+"""What happens when a tick fails: the safe torque, MuJoCo's instabilities, unsafe states, the penalty."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+__all__ = [
+    "MAX_FALLBACK_TICKS",
+    "SAFE_DAMPING",
+    "UNSAFE_POSITION_MARGIN",
+    "UNSAFE_VELOCITY_FACTOR",
+    "UNSTABLE_WARNINGS",
+    "FailureHandling",
+]
+
+#: Joint damping of the safe torque applied when a QP fails, as a multiple of diag(M) [1/s].
+SAFE_DAMPING = 10.0
+#: An episode terminates when a joint exceeds its position limit by this much [rad] ...
+UNSAFE_POSITION_MARGIN = 0.05
+#: ... or its velocity bound by this factor.
+UNSAFE_VELOCITY_FACTOR = 2.0
+#: Default of ``max_fallback_ticks``: consecutive QP failures (safe torque) before the episode ends.
+MAX_FALLBACK_TICKS = 50
+#: MuJoCo warnings that mean an unstable simulation (MuJoCo then resets its data inside mj_step).
+UNSTABLE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+#: Their counters are consecutive in ``MjData.warning`` (read as one slice every tick).
+_UNSTABLE_SLICE = slice(int(UNSTABLE_WARNINGS[0]), int(UNSTABLE_WARNINGS[-1]) + 1)
+
+
+class FailureHandling:
+    """The failure rules of :class:`~ghc_gym.envs.base.GHCEnv` (a mixin; see its docstring)."""
+
+    def _safe_torque(self) -> np.ndarray:
+        """Gravity and Coriolis compensation with joint damping, saturated (QP failure fallback)."""
+        diag_m = np.diag(self.controller.model.compute(self.sim.q, self.sim.v).mass_matrix)
+        tau = self.sim.bias - SAFE_DAMPING * diag_m * self.sim.v
+        tau = np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)
+        return np.clip(tau, -self.sim.limits.tau_max, self.sim.limits.tau_max)
+
+    @property
+    def failure_penalty(self) -> float:
+        """Reward of the last step of an episode that ends before its time limit.
+
+        The lowest reward a step can pay times the registered episode limit (``max_episode_steps``
+        of :data:`~ghc_gym.envs.registration.ENV_SPECS`): a failed or terminated episode never
+        returns more than one that runs to that limit, so ending early cannot pay.
+        """
+        return self._worst_step_reward() * self._episode_limit()
+
+    def _episode_limit(self) -> int:
+        """The registered step limit of this class (or of the registered class it derives from)."""
+        from ghc_gym.envs.registration import ENV_SPECS
+
+        for cls in type(self).__mro__:
+            for entry_point, steps in ENV_SPECS.values():
+                if entry_point == f"{cls.__module__}:{cls.__name__}":
+                    return steps
+        return 1
+
+    def _checked_step(self, tau: np.ndarray) -> str:
+        """Step MuJoCo once; on an unstable simulation restore the state before it and say why.
+
+        MuJoCo resets its data inside ``mj_step`` when accelerations, velocities or positions blow
+        up (and counts a warning); a non-finite state may also slip through. Either way the state
+        before the step is put back (the episode ends there, never from a reset state).
+
+        Returns:
+            ``""``, or the failure's description.
+        """
+        data = self.sim.data
+        qpos, qvel = self._pre_step
+        np.copyto(qpos, data.qpos)
+        np.copyto(qvel, data.qvel)
+        time = data.time
+        before = data.warning.number[_UNSTABLE_SLICE].tolist()
+        self.sim.step(tau)
+        failure = ""
+        after = data.warning.number[_UNSTABLE_SLICE].tolist()
+        if after != before:
+            grown = [w for w, a, b in zip(UNSTABLE_WARNINGS, after, before, strict=True) if a > b]
+            names = ", ".join(w.name for w in grown)
+            failure = f"unstable simulation: MuJoCo reported {names} and reset its data"
+        elif not math.isfinite(float(data.qpos.dot(data.qpos) + data.qvel.dot(data.qvel))):
+            failure = "non-finite state"
+        if failure:
+            data.qpos[:], data.qvel[:], data.time = qpos, qvel, time
+            self.sim.forward()  # MuJoCo's warning counters keep the record
+        return failure
+
+    def _unsafe(self) -> tuple[bool, str]:
+        q, v = self.sim.q, self.sim.v
+        lim = self.sim.limits
+        # One reduction per check (this runs every tick); numpy's max propagates NaN.
+        over_q = max(float((q - lim.q_max).max()), float((lim.q_min - q).max()))
+        over_v = float((np.abs(v) - UNSAFE_VELOCITY_FACTOR * lim.v_max).max())
+        if not (np.isfinite(over_q) and np.isfinite(over_v)):
+            return True, "non-finite state"
+        if over_q > UNSAFE_POSITION_MARGIN:
+            return True, "joint position limit exceeded"
+        if over_v > 0.0:
+            return True, "joint velocity far beyond its bound"
+        return False, ""
