@@ -174,16 +174,20 @@ def test_sb3_policy_matches_a_manual_vecnormalize_rollout(runs):
         obs, *_ = venv.step(expected)
 
 
-@pytest.mark.parametrize("spec", ["scripted", "schedule:paper", "fixed:1>2>3", "alpha:0.8,0.5,0.5"])
+# The paper schedule is for the priority-switching envs: not paired with the force env.
 @pytest.mark.parametrize(
-    "env_id", ["ghc_gym/KukaObstacle-v0", "ghc_gym/KukaPrioritySwitch-v0", "ghc_gym/KukaForce-v0"]
+    "env_id, spec",
+    [
+        (env_id, spec)
+        for env_id in ("ghc_gym/KukaObstacle-v0", "ghc_gym/KukaPrioritySwitch-v0", "ghc_gym/KukaForce-v0")
+        for spec in ("scripted", "schedule:paper", "fixed:1>2>3", "alpha:0.8,0.5,0.5")
+        if not ("Force" in env_id and spec == "schedule:paper")
+    ],
 )
 def test_baselines_act_alike_in_a_plain_env_and_under_vecnormalize(env_id, spec):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     kwargs = {**FAST_KW, "phase_duration": 0.2} if "Switch" in env_id else FAST_KW
-    if "Force" in env_id and spec == "schedule:paper":
-        pytest.skip("the paper schedule is for the priority-switching envs")
     (policy,) = load_policies(spec, gym.make(env_id, **kwargs))
     plain = gym.make(env_id, **kwargs)
     obs, _ = plain.reset(seed=1)
