@@ -1,13 +1,19 @@
 """Environment throughput: env steps and control ticks per second for every registered env id.
 
-For each id of ``ghc_gym.envs.registration.ENV_SPECS`` and each solver (the default, ``piqp``, and
-``daqp`` if installed, passed as the env kwarg ``solver``), two set-ups:
+For each id of ``ghc_gym.envs.registration.ENV_SPECS`` and each engine (GHC on the compiled
+engine, and on the reference engine with piqp: env kwargs ``controller_options={"engine": ...}``
+and ``solver``), measured side by side in one run, these set-ups:
 
-* ``single``: one env (``gymnasium.make``) stepped in one process;
+* ``single``: one env (``gymnasium.make``) stepped in one process, random actions;
+* ``constant``: the same with one constant action (the hierarchy ``1>2>3``), first env only;
 * ``subproc``: ``n_envs = 2`` envs in stable-baselines3's ``SubprocVecEnv`` (``make_vec_env``,
   ``start_method="spawn"``), stepped together; env steps count both envs.
 
-Actions are sampled from the (seeded) action space; episodes that end are reset, and the resets
+``single`` and ``constant`` also report the env's own time per control tick around the
+controller (``other``: the wall time per tick less the controller's ``compute_time``), which
+includes ``mj_step`` (timed alone as ``mj_step``).
+
+Random actions are sampled from the (seeded) action space; episodes that end are reset, and the resets
 are timed with the steps (after an untimed reset and ``--warmup`` untimed steps). Control ticks per
 second = env steps per second * ``control_substeps`` (20 by default).
 
@@ -58,32 +64,62 @@ def _mb(kilobytes: int) -> float:
     return kilobytes / 1024.0  # Linux: ru_maxrss in kB
 
 
-def run_single(env_id: str, solver: str, steps: int, warmup: int, seed: int) -> dict:
+def _env_kwargs(engine: str) -> dict:
+    return {"controller_options": {"engine": engine}, "solver": None if engine == "compiled" else "piqp"}
+
+
+def _mj_step_us(env) -> float:
+    """Median time of ``mj_step`` alone on a copy of the env's state [us]."""
+    import copy
+
+    import mujoco
+
+    model, data = env.unwrapped.sim.model, copy.copy(env.unwrapped.sim.data)
+    times = []
+    for _ in range(1000):
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, data)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) * 1e6
+
+
+def run_single(env_id: str, engine: str, steps: int, warmup: int, seed: int, constant: bool = False) -> dict:
     import gymnasium as gym
 
     import ghc_gym  # noqa: F401 - registers the envs
 
-    env = gym.make(env_id, solver=solver)
+    env = gym.make(env_id, **_env_kwargs(engine))
+    assert env.unwrapped.controller.engine == engine
     env.action_space.seed(seed)
     env.reset(seed=seed)
+    fixed = env.unwrapped.encode_action("1>2>3") if constant else None
+
+    def action() -> np.ndarray:
+        return fixed if constant else env.action_space.sample()
+
     substeps = env.unwrapped.control_substeps
     for _ in range(warmup):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        _, _, terminated, truncated, _ = env.step(action())
         if terminated or truncated:
             env.reset()
     episodes = fallback_ticks = 0
     controller_time = 0.0
     start = time.perf_counter()
     for _ in range(steps):
-        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        _, _, terminated, truncated, info = env.step(action())
         controller_time += env.unwrapped.last_timing["controller_time"]
         fallback_ticks += int(info.get("fallback_ticks", 0))
         if terminated or truncated:
             episodes += 1
             env.reset()
     wall = time.perf_counter() - start
+    mj_step_us = _mj_step_us(env)
     env.close()
+    ticks = steps * substeps
     return {
+        "other_us_per_tick": (wall - controller_time) / ticks * 1e6,
+        "controller_us_per_tick": controller_time / ticks * 1e6,
+        "mj_step_us": mj_step_us,
         "env_steps": steps,
         "wall_time_s": wall,
         "control_substeps": substeps,
@@ -96,7 +132,7 @@ def run_single(env_id: str, solver: str, steps: int, warmup: int, seed: int) -> 
     }
 
 
-def run_subproc(env_id: str, solver: str, steps: int, warmup: int, seed: int) -> dict:
+def run_subproc(env_id: str, engine: str, steps: int, warmup: int, seed: int) -> dict:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
@@ -107,7 +143,7 @@ def run_subproc(env_id: str, solver: str, steps: int, warmup: int, seed: int) ->
         n_envs=N_ENVS,
         seed=seed,
         vec_env_cls=SubprocVecEnv,
-        env_kwargs={"solver": solver},
+        env_kwargs=_env_kwargs(engine),
         vec_env_kwargs={"start_method": "spawn"},
     )
     vec.action_space.seed(seed)
@@ -142,22 +178,24 @@ def run_subproc(env_id: str, solver: str, steps: int, warmup: int, seed: int) ->
     }
 
 
-def _child(conn, mode: str, env_id: str, solver: str, steps: int, warmup: int, seed: int) -> None:
+def _child(conn, mode: str, env_id: str, engine: str, steps: int, warmup: int, seed: int) -> None:
     try:
-        fn = run_single if mode == "single" else run_subproc
-        conn.send(fn(env_id, solver, steps, warmup, seed))
+        if mode == "subproc":
+            conn.send(run_subproc(env_id, engine, steps, warmup, seed))
+        else:
+            conn.send(run_single(env_id, engine, steps, warmup, seed, constant=mode == "constant"))
     except BaseException:  # noqa: BLE001 - reported to the parent as a row
         conn.send({"error": traceback.format_exc()})
     finally:
         conn.close()
 
 
-def run_config(mode: str, env_id: str, solver: str, steps: int, warmup: int, seed: int) -> dict:
+def run_config(mode: str, env_id: str, engine: str, steps: int, warmup: int, seed: int) -> dict:
     """Run one configuration in a fresh (spawned) process and return its numbers."""
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe(duplex=False)
     start = time.perf_counter()
-    proc = ctx.Process(target=_child, args=(child, mode, env_id, solver, steps, warmup, seed))
+    proc = ctx.Process(target=_child, args=(child, mode, env_id, engine, steps, warmup, seed))
     proc.start()
     child.close()
     try:
@@ -165,7 +203,13 @@ def run_config(mode: str, env_id: str, solver: str, steps: int, warmup: int, see
     except EOFError:
         result = {"error": "the benchmark process died without a result"}
     proc.join()
-    row = {"env_id": env_id, "mode": mode, "n_envs": 1 if mode == "single" else N_ENVS, "solver": solver}
+    row = {
+        "env_id": env_id,
+        "mode": mode,
+        "n_envs": N_ENVS if mode == "subproc" else 1,
+        "engine": engine,
+        "solver": "dual_active_set" if engine == "compiled" else "piqp",
+    }
     row.update(result)
     row["process_time_s"] = time.perf_counter() - start  # including imports and env creation
     row["exitcode"] = proc.exitcode
@@ -177,19 +221,23 @@ def run_config(mode: str, env_id: str, solver: str, steps: int, warmup: int, see
 
 
 HEADER = (
-    f"{'env id':30} {'mode':10} {'solver':6} | {'steps/s':>8} {'ticks/s':>8} {'ms/step':>8} {'ctrl':>5} | "
-    f"{'ended':>5} {'fallbk':>6} | {'RSS main':>8} {'worker':>7} {'total':>7} [MB]"
+    f"{'env id':30} {'mode':11} {'engine':9} | {'steps/s':>8} {'ticks/s':>8} {'ms/step':>8} {'ctrl':>5} "
+    f"{'other':>6} {'mjstep':>6} | {'ended':>5} {'fallbk':>6} | "
+    f"{'RSS main':>8} {'worker':>7} {'total':>7} [MB]"
 )
 
 
 def row_text(r: dict) -> str:
-    head = f"{r['env_id']:30} {r['mode'] + ' x' + str(r['n_envs']):10} {r['solver']:6} | "
+    head = f"{r['env_id']:30} {r['mode'] + ' x' + str(r['n_envs']):11} {r['engine']:9} | "
     if "error" in r:
         return head + "ERROR: " + r["error"].strip().splitlines()[-1]
     share = "" if r["controller_share"] is None else f"{r['controller_share']:.0%}"
+    other = "" if "other_us_per_tick" not in r else f"{r['other_us_per_tick']:6.1f}"
+    mj = "" if "mj_step_us" not in r else f"{r['mj_step_us']:6.1f}"
     worker = "" if r["peak_rss_worker_mb"] is None else f"{r['peak_rss_worker_mb']:7.0f}"
     return head + (
-        f"{r['env_steps_per_s']:8.1f} {r['ticks_per_s']:8.0f} {r['ms_per_env_step']:8.2f} {share:>5} | "
+        f"{r['env_steps_per_s']:8.1f} {r['ticks_per_s']:8.0f} {r['ms_per_env_step']:8.2f} {share:>5} "
+        f"{other:>6} {mj:>6} | "
         f"{r['episodes_ended']:5d} {r['fallback_ticks']:6d} | "
         f"{r['peak_rss_main_mb']:8.0f} {worker:>7} {r['peak_rss_total_mb']:7.0f}"
     )
@@ -200,39 +248,51 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="timed steps (vec steps for subproc)")
     parser.add_argument("--warmup", type=int, default=5, help="untimed steps after the first reset")
     parser.add_argument(
-        "--quick", action="store_true", help="a smoke run: 20 steps, default solver, subproc for one env only"
+        "--quick", action="store_true", help="a smoke run: 20 steps, subproc for one env only"
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None, help="JSON file (default: results/throughput.json)")
     args = parser.parse_args()
 
-    from ghc_gym.controller import DEFAULT_SOLVER, available_solvers
     from ghc_gym.envs.registration import ENV_SPECS
 
-    solvers = [DEFAULT_SOLVER]
-    if "daqp" in available_solvers() and DEFAULT_SOLVER != "daqp":
-        solvers.append("daqp")
+    engines = ["compiled", "reference"]
     steps, warmup = args.steps, args.warmup
     if args.quick:
-        solvers, steps, warmup = solvers[:1], min(steps, 20), min(warmup, 2)
+        steps, warmup = min(steps, 20), min(warmup, 2)
     default_name = "throughput_quick.json" if args.quick else "throughput.json"
     out = args.out or Path(__file__).parent / "results" / default_name
     print(
         f"env throughput, {steps} timed steps per configuration (subproc: vec steps of {N_ENVS} envs), "
-        "random actions; ctrl = share of the step time in the controller (single only); "
+        "random actions (constant: the action of 1>2>3); ctrl = share of the step time in the controller; "
+        "other = env time per tick around the controller [us], mjstep = mj_step alone [us]; "
         "ended = episodes ended; fallbk = ticks with a failed QP"
     )
     print(HEADER)
     rows = []
     start = time.perf_counter()
-    for env_id in ENV_SPECS:
-        for solver in solvers:
-            first = env_id == next(iter(ENV_SPECS))
-            modes = ("single", "subproc") if first or not args.quick else ("single",)
-            for mode in modes:
-                row = run_config(mode, env_id, solver, steps, warmup, args.seed)
+    first_id = "ghc_gym/KukaPrioritySwitch-v0"
+    for env_id in sorted(ENV_SPECS, key=lambda e: e != first_id):
+        first = env_id == first_id
+        modes = ["single"]
+        if first:
+            modes += ["constant", "subproc"]
+        elif not args.quick:
+            modes += ["subproc"]
+        for mode in modes:
+            for engine in engines:
+                row = run_config(mode, env_id, engine, steps, warmup, args.seed)
                 rows.append(row)
                 print(row_text(row), flush=True)
+    print("\ncompiled / reference engine, env steps per second, same run:")
+    for r in rows:
+        if r["engine"] != "compiled" or "error" in r:
+            continue
+        same = [x for x in rows if x["env_id"] == r["env_id"] and x["mode"] == r["mode"]]
+        ref = next((x for x in same if x["engine"] == "reference"), None)
+        if ref is not None and "error" not in ref:
+            r["speedup_over_reference"] = r["env_steps_per_s"] / ref["env_steps_per_s"]
+            print(f"  {r['env_id']:30} {r['mode']:9} {r['speedup_over_reference']:5.1f}x")
     wall = time.perf_counter() - start
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
@@ -244,9 +304,9 @@ def main() -> None:
                     "warmup_steps": warmup,
                     "seed": args.seed,
                     "quick": args.quick,
-                    "solvers": solvers,
+                    "engines": engines,
                     "n_envs_subproc": N_ENVS,
-                    "env_kwargs": "solver only; everything else at its default",
+                    "env_kwargs": "controller_options={'engine': ...} and solver; the rest at its default",
                     "memory_note": (
                         "ru_maxrss; subproc: main = the process stepping the VecEnv, worker = the largest "
                         "worker (RUSAGE_CHILDREN), total = main + n_envs * worker (an upper bound)"

@@ -37,9 +37,11 @@ def _check_eps(eps: float) -> float:
 def orthonormal_basis(jacobian: np.ndarray, eps: float = DEFAULT_EPS) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal basis of the row space of ``J``, rows taken in order (Algorithm 1).
 
-    Each row of ``J`` is orthogonalised against the basis rows found so far (modified Gram-Schmidt);
-    it joins the basis if the remainder's norm exceeds ``eps``. The loop stops once ``n`` rows are
-    found.
+    Each row of ``J`` is orthogonalised against the basis rows found so far; it joins the basis if
+    the remainder's norm exceeds ``eps``. The loop stops once ``n`` rows are found. The
+    orthogonalisation is classical Gram-Schmidt applied twice (one projection onto the basis,
+    then the same on the remainder), as accurate as modified Gram-Schmidt and two matrix-vector
+    products per row.
 
     Args:
         jacobian: ``(m, n)`` stacked Jacobian.
@@ -60,10 +62,10 @@ def orthonormal_basis(jacobian: np.ndarray, eps: float = DEFAULT_EPS) -> tuple[n
     for k in range(m):
         if i >= n:
             break
-        row = J[k].copy()
-        for j in range(i):
-            row -= (row @ B[j]) * B[j]
-        norm = np.linalg.norm(row)
+        basis = B[:i]
+        row = J[k] - (basis @ J[k]) @ basis
+        row -= (basis @ row) @ basis
+        norm = math.sqrt(row @ row)
         if norm > eps:
             B[i] = row / norm
             origin[i] = k

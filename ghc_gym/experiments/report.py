@@ -38,10 +38,13 @@ DIFFERENCES = """\
   within a tick, amplified ~9 times at the first contact here: a larger gain chatters). The
   friction force is kept out of the equation of motion (the controller would cancel it until the
   tip slides). The paper gives neither its force gains nor its desired force.
-- **Timing.** Python + NumPy + Pinocchio + a compiled QP solver on one core of this machine,
-  against the paper's C++ on "a standard Linux PC" of its time; the absolute numbers compare
-  implementations and machines, not only formulations. Our GHC eliminates the per-task
-  accelerations of strict hierarchies in closed form, which the paper's implementation did not.
+- **Timing.** GHC and HQP are compared on the same engine, the reference one (Python + NumPy +
+  Pinocchio's Python bindings + a compiled QP solver, on one core of this machine; HQP has no
+  compiled engine), against the paper's C++ on "a standard Linux PC" of its time: the absolute
+  numbers compare implementations and machines, not only formulations. The reference engine
+  solves eq. 13 as it stands, a QP over the ``nt n`` per-task accelerations, as the paper's
+  implementation did. ghc_gym's compiled engine (GHC only) is ~10x faster on the KUKA
+  (``benchmarks/controller.py``).
 """
 
 
