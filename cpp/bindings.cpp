@@ -48,7 +48,7 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
     limits.braking_acceleration = to_vector(braking_acceleration);
     std::tie(limits.position, limits.velocity, limits.torque) = enabled;
   }
-  if (settings.size() != 6) throw std::invalid_argument("settings must have 6 entries");
+  if (settings.size() != 7) throw std::invalid_argument("settings must have 7 entries");
   ghc_engine::Settings s;
   s.dt = settings[0];
   s.regularization = settings[1];
@@ -56,6 +56,7 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
   s.damping = settings[3];
   s.slack_weight = settings[4];
   s.eps = settings[5];
+  s.max_task_acceleration = settings[6];
   return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids,
                             std::move(specs), has_limits, std::move(limits), s);
 }

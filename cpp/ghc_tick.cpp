@@ -212,6 +212,18 @@ void GHCTick::task_terms(double* params) {
   }
 }
 
+void GHCTick::saturate_targets() {
+  // Each task's y_i = xdd_i^d - Jdot_i v scaled down to ||y_i|| <= a_max sqrt(m_i) (the same
+  // rule as Controller._saturated in Python): the limit slacks' exact penalty then outweighs any
+  // task term, so the limits hold whenever they can be met, however far the targets.
+  for (std::size_t i = 0; i < tasks_.size(); ++i) {
+    auto y = target_.segment(row_start_[i], tasks_[i].dim);
+    const double bound = settings_.max_task_acceleration * std::sqrt(static_cast<double>(tasks_[i].dim));
+    const double norm = y.norm();
+    if (norm > bound) y *= bound / norm;
+  }
+}
+
 void GHCTick::velocity_bounds(const VectorXd& q, const VectorXd& v) {
   (void)v;
   upper_.setConstant(n_, kInf);
@@ -403,6 +415,7 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   const double t_dynamics = seconds_since(t0);
   const auto t1 = clock::now();
   task_terms(params);
+  saturate_targets();
   velocity_bounds(q, v);
   const double t_tasks = seconds_since(t1);
   const auto t2 = clock::now();

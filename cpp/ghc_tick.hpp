@@ -46,6 +46,7 @@ struct Settings {
   double damping = 1.0;
   double slack_weight = 1e4;
   double eps = 1e-6;
+  double max_task_acceleration = 300.0;  // bound on each task's RMS desired acceleration
 };
 
 /// Status of a tick; the numbers are shared with the Python side.
@@ -93,6 +94,7 @@ class GHCTick {
 
  private:
   void task_terms(double* params);
+  void saturate_targets();
   void velocity_bounds(const VectorXd& q, const VectorXd& v);
   void projectors(const MatrixXd& alpha);
   TickStatus solve(const VectorXd& v, const VectorXd& contact);

@@ -1,7 +1,7 @@
 """ghc_gym: Gymnasium environments whose action is the task priorities of a GHC-controlled KUKA arm.
 
 Importing the package registers the environments (namespace ``ghc_gym``, e.g.
-``gymnasium.make("ghc_gym/KukaPrioritySwitch-v0")``).
+``gymnasium.make("ghc_gym/KukaPrioritySwitch-v1")``).
 """
 
 from __future__ import annotations

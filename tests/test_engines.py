@@ -133,11 +133,22 @@ class Counter:
     style=st.sampled_from(["strict", "nonstrict", "binary"]),
     v_scale=st.sampled_from([0.0, 0.5, 1.0, 1.3]),
     contact=st.booleans(),
+    far=st.sampled_from([False, False, False, True]),
 )
-def test_compiled_equals_reference_on_random_problems(seed, kind, preset, limits, style, v_scale, contact):
+def test_compiled_equals_reference_on_random_problems(
+    seed, kind, preset, limits, style, v_scale, contact, far
+):
     rng = np.random.default_rng(seed)
     state = rng.bit_generator.state
-    compiled, reference = pair(lambda: task_set(kind, _rng(state)), preset, limits)
+
+    def tasks():
+        out = task_set(kind, _rng(state))
+        if far:  # a target 1 km away: the task's desired acceleration is saturated
+            position = next(t for t in out if isinstance(t, FramePositionTask))
+            position.set_target(position.target * 1e3)
+        return out
+
+    compiled, reference = pair(tasks, preset, limits)
     nt = compiled.n_tasks
     q = rng.uniform(-0.9, 0.9, 7) * SPEC.q_limit
     v = rng.uniform(-1, 1, 7) * v_scale * SPEC.limits(preset).v_max  # up to 30 % past the bounds
@@ -318,10 +329,10 @@ def test_compiled_controller_pickles_and_continues_identically():
 
 
 ENV_IDS = [
-    "ghc_gym/KukaPrioritySwitch-v0",
-    "ghc_gym/KukaLemniscate-v0",
-    "ghc_gym/KukaForce-v0",
-    "ghc_gym/KukaObstacle-v0",
+    "ghc_gym/KukaPrioritySwitch-v1",
+    "ghc_gym/KukaLemniscate-v1",
+    "ghc_gym/KukaForce-v1",
+    "ghc_gym/KukaObstacle-v1",
 ]
 
 

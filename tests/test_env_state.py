@@ -64,7 +64,7 @@ def test_set_state_continues_bit_identically(env_id, action_mode):
 
 
 def test_set_state_applies_edited_entries_and_checks_its_input():
-    env = _make("ghc_gym/KukaPrioritySwitch-v0")
+    env = _make("ghc_gym/KukaPrioritySwitch-v1")
     env.reset(seed=0)
     state = env.get_state()
     state["qpos"] = state["qpos"] + 0.1
@@ -73,7 +73,7 @@ def test_set_state_applies_edited_entries_and_checks_its_input():
     with pytest.raises(TypeError, match="state"):
         env.set_state([1, 2])
     with pytest.raises(ValueError, match="KukaObstacleEnv"):
-        env.set_state(_make("ghc_gym/KukaObstacle-v0").get_state())
+        env.set_state(_make("ghc_gym/KukaObstacle-v1").get_state())
     with pytest.raises(ValueError, match="missing"):
         env.set_state({"qpos": state["qpos"]})
 
@@ -104,10 +104,10 @@ def test_unsafe_termination_pays_the_penalty(env_id):
 
 
 def test_failure_penalty_is_the_worst_step_reward_over_the_episode_limit():
-    assert _make("ghc_gym/KukaPrioritySwitch-v0").failure_penalty == -10.0 * 2500
-    assert _make("ghc_gym/KukaLemniscate-v0").failure_penalty == -10.0 * 2500
-    assert _make("ghc_gym/KukaForce-v0").failure_penalty == pytest.approx(-10.0 * 2.1 * 500)
-    assert _make("ghc_gym/KukaObstacle-v0").failure_penalty == pytest.approx(-(10.0 * 1.05 + 50.0) * 1000)
+    assert _make("ghc_gym/KukaPrioritySwitch-v1").failure_penalty == -10.0 * 2500
+    assert _make("ghc_gym/KukaLemniscate-v1").failure_penalty == -10.0 * 2500
+    assert _make("ghc_gym/KukaForce-v1").failure_penalty == pytest.approx(-10.0 * 2.1 * 500)
+    assert _make("ghc_gym/KukaObstacle-v1").failure_penalty == pytest.approx(-(10.0 * 1.05 + 50.0) * 1000)
     from ghc_gym.envs import KukaForceEnv
 
     assert KukaForceEnv().failure_penalty == pytest.approx(-10500.0)  # unregistered use: the registered limit
@@ -133,7 +133,7 @@ def test_fallback_limit_truncates(env_id, monkeypatch):
 
 
 def test_a_solved_tick_restarts_the_fallback_count(monkeypatch):
-    env = _make("ghc_gym/KukaPrioritySwitch-v0", max_fallback_ticks=30)
+    env = _make("ghc_gym/KukaPrioritySwitch-v1", max_fallback_ticks=30)
     env.reset(seed=0)
     compute = env.controller.compute
     calls = iter(range(10**6))
@@ -151,12 +151,12 @@ def test_a_solved_tick_restarts_the_fallback_count(monkeypatch):
 
 def test_real_solver_failures_truncate_and_strict_raises():
     options = {"solver_options": {"max_iter": 1}}
-    env = _make("ghc_gym/KukaPrioritySwitch-v0", controller_options=options, max_fallback_ticks=5)
+    env = _make("ghc_gym/KukaPrioritySwitch-v1", controller_options=options, max_fallback_ticks=5)
     env.reset(seed=0)
     _, reward, _, truncated, info = env.step(env.encode_action("1>2>3"))
     assert truncated and reward == env.failure_penalty
     assert "max_fallback_ticks=5" in info["termination_reason"]
-    strict = _make("ghc_gym/KukaPrioritySwitch-v0", controller_options=options, strict=True)
+    strict = _make("ghc_gym/KukaPrioritySwitch-v1", controller_options=options, strict=True)
     strict.reset(seed=0)
     with pytest.raises(QPSolveError, match="strict=True"):
         strict.step(strict.encode_action("1>2>3"))
@@ -164,7 +164,7 @@ def test_real_solver_failures_truncate_and_strict_raises():
 
 def test_hierarchy_actions_transition_time_survives_pickling():
     env = HierarchyActions(
-        gym.make("ghc_gym/KukaPrioritySwitch-v0"), ["1>2>3", "2>1>3"], transition_time=0.25
+        gym.make("ghc_gym/KukaPrioritySwitch-v1"), ["1>2>3", "2>1>3"], transition_time=0.25
     )
     clone = pickle.loads(pickle.dumps(env))
     assert clone.unwrapped.transition_time == 0.25

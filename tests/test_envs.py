@@ -84,19 +84,19 @@ def test_bad_actions_raise_and_out_of_range_is_clipped(env_id):
 
 def test_unknown_keyword_arguments_are_errors():
     with pytest.raises(TypeError, match="not_an_option"):
-        make("ghc_gym/KukaPrioritySwitch-v0", not_an_option=1)
+        make("ghc_gym/KukaPrioritySwitch-v1", not_an_option=1)
     with pytest.raises(TypeError, match="bogus"):
-        make("ghc_gym/KukaForce-v0", bogus=2)
+        make("ghc_gym/KukaForce-v1", bogus=2)
     with pytest.raises(ValueError, match="action_mode"):
-        make("ghc_gym/KukaPrioritySwitch-v0", action_mode="torque")
+        make("ghc_gym/KukaPrioritySwitch-v1", action_mode="torque")
     with pytest.raises(ValueError, match="controller"):
-        make("ghc_gym/KukaPrioritySwitch-v0", controller="lqr")
+        make("ghc_gym/KukaPrioritySwitch-v1", controller="lqr")
 
 
 @pytest.mark.parametrize("kind", ["pairwise", "full"])
 @pytest.mark.parametrize("text", ["1>2>3", "3>2>1", "2>1>3", "1>3", "2>3", "1>2, 1>3", "1"])
 def test_encode_action_round_trip(kind, text):
-    env = make("ghc_gym/KukaPrioritySwitch-v0", parametrization=kind).unwrapped
+    env = make("ghc_gym/KukaPrioritySwitch-v1", parametrization=kind).unwrapped
     alpha = parse_hierarchy(text, 3)
     if alpha[2, 2] != 0:  # posture cannot be deleted
         with pytest.raises(ValueError, match="cannot be deleted"):
@@ -123,13 +123,13 @@ def test_action_sizes():
     sizes = {}
     for kind in ("pairwise", "full"):
         for deletion in (True, False):
-            env = make("ghc_gym/KukaPrioritySwitch-v0", parametrization=kind, allow_deletion=deletion)
+            env = make("ghc_gym/KukaPrioritySwitch-v1", parametrization=kind, allow_deletion=deletion)
             sizes[(kind, deletion)] = env.action_space.shape[0]
     assert sizes == {("pairwise", True): 5, ("pairwise", False): 3, ("full", True): 8, ("full", False): 6}
 
 
 def test_transition_follows_eq15_per_tick_and_restarts_from_current_alpha():
-    env = make("ghc_gym/KukaPrioritySwitch-v0", transition_time=0.5).unwrapped
+    env = make("ghc_gym/KukaPrioritySwitch-v1", transition_time=0.5).unwrapped
     env.reset(seed=0, options={"hierarchy": "1>2>3"})
     a0, a1 = parse_hierarchy("1>2>3", 3), parse_hierarchy("2>1>3", 3)
     env.step(env.encode_action(a1))  # starts at t = 0
@@ -152,7 +152,7 @@ def test_transition_follows_eq15_per_tick_and_restarts_from_current_alpha():
 
 
 def test_alpha_rate_mode_integrates_and_clips():
-    env = make("ghc_gym/KukaPrioritySwitch-v0", action_mode="alpha_rate", max_rate=2.0).unwrapped
+    env = make("ghc_gym/KukaPrioritySwitch-v1", action_mode="alpha_rate", max_rate=2.0).unwrapped
     env.reset(seed=0, options={"hierarchy": "1>2>3"})
     a = np.zeros(5, dtype=np.float32)
     a[0] = 1.0  # alpha[ee, elbow] rises at 2 per second: 0 -> 1 in 0.5 s
@@ -165,7 +165,7 @@ def test_alpha_rate_mode_integrates_and_clips():
 
 
 def test_qp_failure_applies_documented_safe_torque(monkeypatch):
-    env = make("ghc_gym/KukaPrioritySwitch-v0", preset="real").unwrapped
+    env = make("ghc_gym/KukaPrioritySwitch-v1", preset="real").unwrapped
     env.reset(seed=0)
 
     def fail(*args, **kwargs):
@@ -183,7 +183,7 @@ def test_qp_failure_applies_documented_safe_torque(monkeypatch):
 
 @pytest.mark.parametrize("controller", ["hqp", "weighted"])
 def test_baseline_controllers_take_the_same_actions(controller):
-    env = make("ghc_gym/KukaPrioritySwitch-v0", controller=controller, targets="paper")
+    env = make("ghc_gym/KukaPrioritySwitch-v1", controller=controller, targets="paper")
     _, info0 = env.reset(seed=0)
     for _ in range(25):
         obs, reward, term, trunc, info = env.step(env.unwrapped.encode_action("2>1>3"))
@@ -196,7 +196,7 @@ def test_baseline_controllers_take_the_same_actions(controller):
 
 def test_hierarchy_actions_wrapper_is_discrete_and_switches():
     env = HierarchyActions(
-        make("ghc_gym/KukaPrioritySwitch-v0"), ["1>2>3", "2>1>3", "3>2>1"], transition_time=0.0
+        make("ghc_gym/KukaPrioritySwitch-v1"), ["1>2>3", "2>1>3", "3>2>1"], transition_time=0.0
     )
     assert env.action_space == gym.spaces.Discrete(3)
     env.reset(seed=0)
@@ -209,7 +209,7 @@ def test_hierarchy_actions_wrapper_is_discrete_and_switches():
 def test_hierarchy_actions_trains_with_dqn(tmp_path):
     from stable_baselines3 import DQN
 
-    env = HierarchyActions(make("ghc_gym/KukaPrioritySwitch-v0", max_episode_steps=50), ["1>2>3", "2>1>3"])
+    env = HierarchyActions(make("ghc_gym/KukaPrioritySwitch-v1", max_episode_steps=50), ["1>2>3", "2>1>3"])
     model = DQN("MlpPolicy", env, learning_starts=20, buffer_size=200, train_freq=4, seed=0, verbose=0)
     model.learn(total_timesteps=60)
     buffer = model.replay_buffer
@@ -223,7 +223,7 @@ def test_hierarchy_actions_trains_with_dqn(tmp_path):
 
 def _gl_available():
     try:
-        env = make("ghc_gym/KukaPrioritySwitch-v0", render_mode="rgb_array", width=64, height=48)
+        env = make("ghc_gym/KukaPrioritySwitch-v1", render_mode="rgb_array", width=64, height=48)
         env.reset(seed=0)
         env.render()
         env.close()

@@ -32,8 +32,8 @@ def test_frames_show_the_markers_on_a_light_background(env_id):
 
 
 def test_markers_do_not_change_the_physics():
-    a = gym.make("ghc_gym/KukaObstacle-v0", render_mode="rgb_array", width=64, height=48)
-    b = gym.make("ghc_gym/KukaObstacle-v0")
+    a = gym.make("ghc_gym/KukaObstacle-v1", render_mode="rgb_array", width=64, height=48)
+    b = gym.make("ghc_gym/KukaObstacle-v1")
     oa, _ = a.reset(seed=2)
     ob, _ = b.reset(seed=2)
     action = a.unwrapped.encode_action("1>2>3")

@@ -46,7 +46,7 @@ def test_schedule_errors(entries, match):
 def test_schedule_policy_in_the_registered_env_samples_transitions_at_the_policy_rate():
     import gymnasium as gym
 
-    env = gym.make("ghc_gym/KukaPrioritySwitch-v0")  # transition_time 0, the schedule's 0.005 s
+    env = gym.make("ghc_gym/KukaPrioritySwitch-v1")  # transition_time 0, the schedule's 0.005 s
     schedule = Schedule.parse("1>2>3 => 2>1>3", 1.0, 3, transition_time=0.5)
     policy = SchedulePolicy(schedule, env)
     assert not policy.exact_transitions
@@ -69,7 +69,7 @@ def test_paper_schedule_top_task_converges_in_every_phase(record_property):
 
     schedule = Schedule.paper()
     assert " => ".join(schedule.labels) == PAPER_SCHEDULE
-    env = gym.make("ghc_gym/KukaPrioritySwitch-v0", targets="paper", transition_time=schedule.transition_time)
+    env = gym.make("ghc_gym/KukaPrioritySwitch-v1", targets="paper", transition_time=schedule.transition_time)
     policy = SchedulePolicy(schedule, env)
     obs, _ = env.reset(seed=0)
     top = {"3>2>1": "posture", "1>2>3": "ee", "2>1>3": "elbow", "1>3": "ee"}

@@ -26,7 +26,7 @@ def priority_switch_episode(args):
     hierarchy, seed = args
     phase = 6.0
     env = gym.make(
-        "ghc_gym/KukaPrioritySwitch-v0",
+        "ghc_gym/KukaPrioritySwitch-v1",
         phase_duration=phase,
         transition_time=0.005,
         max_episode_steps=int(round(5 * phase / 0.02)),
@@ -52,7 +52,7 @@ def obstacle_episode(args):
     import ghc_gym  # noqa: F401
 
     hierarchy, seed = args
-    env = gym.make("ghc_gym/KukaObstacle-v0", max_episode_steps=300, **FAST)
+    env = gym.make("ghc_gym/KukaObstacle-v1", max_episode_steps=300, **FAST)
     base = env.unwrapped
     obs, _ = env.reset(seed=seed)
     total = 0.0

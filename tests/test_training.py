@@ -30,14 +30,14 @@ ROOT = Path(__file__).resolve().parents[1]
 FAST = "{control_substeps: 5, timestep: 0.004}"
 FAST_KW = {"control_substeps": 5, "timestep": 0.004}
 STEPS = 25
-ENV = "ghc_gym/KukaObstacle-v0"
+ENV = "ghc_gym/KukaObstacle-v1"
 ENV_ENV = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
 
 RUNS = {
     "ppo": (ENV, ["--n-envs", "2", "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=2"], 256),
     "sac": (ENV, ["--hyperparams", "learning_starts=50", "batch_size=32"], 150),
-    "td3": ("ghc_gym/KukaForce-v0", ["--hyperparams", "learning_starts=50", "batch_size=32"], 120),
-    "dqn": ("ghc_gym/KukaPrioritySwitch-v0", ["--hyperparams", "learning_starts=50", "train_freq=2"], 200),
+    "td3": ("ghc_gym/KukaForce-v1", ["--hyperparams", "learning_starts=50", "batch_size=32"], 120),
+    "dqn": ("ghc_gym/KukaPrioritySwitch-v1", ["--hyperparams", "learning_starts=50", "train_freq=2"], 200),
     "cmaes": (
         ENV,
         ["--n-envs", "1", "--hyperparams", "population=4", "generations=2", "episodes=2", "n_basis=3"],
@@ -136,7 +136,7 @@ def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
 
 def test_dqn_acts_on_its_hierarchies(runs, tmp_path):
     _, dirs = runs
-    env_id = "ghc_gym/KukaPrioritySwitch-v0"
+    env_id = "ghc_gym/KukaPrioritySwitch-v1"
     specs = [f"sb3:{dirs['dqn']}", "schedule:paper", "scripted"]
     rows = _evaluate(env_id, specs, tmp_path, episodes=1, extra=["--video"])
     videos = sorted((tmp_path / "videos").iterdir())
@@ -179,7 +179,7 @@ def test_sb3_policy_matches_a_manual_vecnormalize_rollout(runs):
     "env_id, spec",
     [
         (env_id, spec)
-        for env_id in ("ghc_gym/KukaObstacle-v0", "ghc_gym/KukaPrioritySwitch-v0", "ghc_gym/KukaForce-v0")
+        for env_id in ("ghc_gym/KukaObstacle-v1", "ghc_gym/KukaPrioritySwitch-v1", "ghc_gym/KukaForce-v1")
         for spec in ("scripted", "schedule:paper", "fixed:1>2>3", "alpha:0.8,0.5,0.5")
         if not ("Force" in env_id and spec == "schedule:paper")
     ],
@@ -208,7 +208,7 @@ def test_baselines_act_alike_in_a_plain_env_and_under_vecnormalize(env_id, spec)
 
 
 def test_schedule_policy_from_the_paper_in_the_registered_env():
-    env = gym.make("ghc_gym/KukaPrioritySwitch-v0")
+    env = gym.make("ghc_gym/KukaPrioritySwitch-v1")
     policy = SchedulePolicy(Schedule.paper(), env)  # 0.005 s transitions, the env's 0 s: sampled
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
@@ -223,7 +223,7 @@ def test_scripted_rules_read_the_observation():
     assert env.unwrapped.scripted_hierarchy(obs) == env.unwrapped.scripted_hierarchy()
     obs[-2] = 0.1
     assert ScriptedPolicy(env).predict(obs)[0].tolist() == env.unwrapped.encode_action("1>2>3").tolist()
-    switch = gym.make("ghc_gym/KukaPrioritySwitch-v0").unwrapped
+    switch = gym.make("ghc_gym/KukaPrioritySwitch-v1").unwrapped
     assert [switch.scripted_hierarchy(np.r_[w, 0.0, 0.0]) for w in ([1, 0.1, 0.01], [1, 0, 0.1])] == [
         "1>2>3",
         "1>3",
@@ -279,14 +279,14 @@ def test_fixed_alpha_policy_is_non_strict():
 def test_learning_curves_from_the_runs(runs, tmp_path):
     log, _ = runs
     curves = collect_curves(log)
-    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"} and set(curves["ghc_gym/KukaForce-v0"]) == {"td3"}
+    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"} and set(curves["ghc_gym/KukaForce-v1"]) == {"td3"}
     ((seed, steps, returns),) = curves[ENV]["ppo"]
     assert seed == 0 and len(steps) == len(returns) >= 1 and np.all(returns < 0)
     written = plot_learning_curves(log, tmp_path)
     assert sorted(p.name for p in written) == [
-        "learning_curves_KukaForce-v0.png",
-        "learning_curves_KukaObstacle-v0.png",
-        "learning_curves_KukaPrioritySwitch-v0.png",
+        "learning_curves_KukaForce-v1.png",
+        "learning_curves_KukaObstacle-v1.png",
+        "learning_curves_KukaPrioritySwitch-v1.png",
     ]
 
 
@@ -302,7 +302,7 @@ def test_rl_zoo3_trains_with_the_conf_file_unchanged(tmp_path):
     ]  # fmt: skip
     subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, timeout=300)
     (run,) = (tmp_path / "ppo").iterdir()
-    name = "ghc_gym-KukaObstacle-v0"
+    name = "ghc_gym-KukaObstacle-v1"
     assert run.name.startswith(name) and (run / f"{name}.zip").is_file()
     assert (run / name / "vecnormalize.pkl").is_file()
 

@@ -74,6 +74,7 @@ class _Tick:
         alpha: np.ndarray,
         contact_torque: np.ndarray,
         bounds: VelocityBounds,
+        max_task_acceleration: float = math.inf,
     ) -> None:
         self.state = state
         self.terms = terms
@@ -81,10 +82,20 @@ class _Tick:
         self.contact_torque = contact_torque  # J_c^T w [N m]
         self.bounds = bounds
         self.times: dict[str, float] = {}
-        #: Right-hand sides ``xdd^d - Jdot v`` of the tasks' least-squares terms.
-        self.targets = [term.desired_acceleration - term.drift for term in terms]
+        #: Right-hand sides ``y_i = xdd_i^d - Jdot_i v`` of the tasks' least-squares terms,
+        #: saturated (see :class:`Controller`, ``max_task_acceleration``).
+        self.targets = [
+            _saturated(term.desired_acceleration - term.drift, max_task_acceleration) for term in terms
+        ]
         #: ``(m, n)`` the tasks' Jacobians stacked (eq. 10).
         self.jacobian = np.concatenate([term.jacobian for term in terms])
+
+
+def _saturated(y: np.ndarray, max_task_acceleration: float) -> np.ndarray:
+    """``y`` scaled down to ``||y|| <= max_task_acceleration sqrt(len(y))``."""
+    bound = max_task_acceleration * math.sqrt(y.size)
+    norm = float(np.linalg.norm(y))
+    return y * (bound / norm) if norm > bound else y
 
 
 def _number(label: str, value: float, *, positive: bool) -> float:
@@ -114,6 +125,13 @@ class Controller(ABC):
         damping: ``d`` [s^-1], the viscous damping the regularization pulls towards.
         slack_weight: linear penalty on the limit slacks.
         eps: dependence threshold of Algorithm 1.
+        max_task_acceleration: ``a_max`` [m/s^2 or rad/s^2]: each task's right-hand side
+            ``y_i = xdd_i^d - Jdot_i v`` is scaled down (direction kept) to
+            ``||y_i|| <= a_max sqrt(m_i)`` before the QP. The limit slacks' penalty
+            (``slack_weight``) then outweighs the tasks' pull at any distance from their targets,
+            so the limits hold whenever they can be met, however far a target. The default 300
+            is above what the tasks ask in operation here (a 1.5 m error asks 45 m/s^2, a
+            posture 2 rad away 60 rad/s^2 per joint).
         solver_options: settings of the reference engine's backend, checked against it here
             (:func:`~ghc_gym.controller.qp.check_solver_options`); the compiled engine's solver
             takes none.
@@ -139,6 +157,7 @@ class Controller(ABC):
         damping: float = 1.0,
         slack_weight: float = 1e4,
         eps: float = DEFAULT_EPS,
+        max_task_acceleration: float = 300.0,
         solver_options: dict | None = None,
         engine: str = "auto",
     ) -> None:
@@ -170,6 +189,7 @@ class Controller(ABC):
         self.damping = _number("damping", damping, positive=False)
         self.slack_weight = _number("slack_weight", slack_weight, positive=True)
         self.eps = _number("eps", eps, positive=True)
+        self.max_task_acceleration = _number("max_task_acceleration", max_task_acceleration, positive=True)
         if not isinstance(engine, str) or engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
         if solver is not None and not isinstance(solver, str):
@@ -336,7 +356,7 @@ class Controller(ABC):
             inf = np.full(n, np.inf)
             no = np.zeros(n, dtype=bool)
             bounds = VelocityBounds(-inf, inf, no, no)
-        tick = _Tick(state, terms, alpha, contact_torque, bounds)
+        tick = _Tick(state, terms, alpha, contact_torque, bounds, self.max_task_acceleration)
         tick.times["dynamics"] = t_dyn - start
         tick.times["tasks"] = time.perf_counter() - t_dyn
         return tick

@@ -192,6 +192,7 @@ class CompiledEngine:
             ctrl.damping,
             ctrl.slack_weight,
             ctrl.eps,
+            ctrl.max_task_acceleration,
         ]
         frame_ids = [model._frame_ids[name] for name in frames]
         self._tick = _engine.GHCTick(

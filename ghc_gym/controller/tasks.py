@@ -283,7 +283,7 @@ class ForceTask(Task):
     and ``f_c`` is the correction to add: ``f_ff = 0``. Without it ``f_ff = f*``. The correction
     is not applied in full: against a stiff surface the force changes within a tick by about
     ``g kp_f e_f``, where ``g = Lambda_zz (Lambda^-1)_zz >= 1`` couples the pushing direction with
-    the others (``g`` ~ 9 for the LWR at the first contact of ``KukaForce-v0``, ~1-1.5 once the
+    the others (``g`` ~ 9 for the LWR at the first contact of ``KukaForce-v1``, ~1-1.5 once the
     tool points down), and the loop is stable for ``g kp_f < 2``: hence ``kp_f = 0.15`` and an
     integral gain that removes the remaining error within a fraction of a second.
 

@@ -112,6 +112,13 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     step's reward is :attr:`failure_penalty`, the lowest reward of one step times the registered
     episode limit: ending early never pays more than carrying on to the limit.
 
+    **Versions.** ``-v1`` (current): the observation ends with the time since the reset [s]; an
+    episode that ends before its limit pays :attr:`failure_penalty`; failures (QP failures beyond
+    ``max_fallback_ticks``, MuJoCo instabilities, a non-finite state) end it as truncated; the
+    arguments are checked (see above); ``solver=None`` runs GHC on the compiled engine.
+    ``-v0``: the same dynamics and rewards without the time in the observation, without the
+    penalty, a non-finite state terminated, MuJoCo's own recovery went unnoticed.
+
     **State.** :meth:`get_state` and :meth:`set_state` save and restore everything the next steps
     depend on (bit-identical continuation); ``reset(options={"qpos": ..., "qvel": ...})`` chooses
     the start state (checked for shape, finiteness and joint limits; the velocity may exceed its

@@ -1,4 +1,4 @@
-"""``ghc_gym/KukaForce-v0``: reach a table and push on it with a desired force (paper, section 6.2)."""
+"""``ghc_gym/KukaForce-v1``: reach a table and push on it with a desired force (paper, section 6.2)."""
 
 from __future__ import annotations
 

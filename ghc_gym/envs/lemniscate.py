@@ -1,4 +1,4 @@
-"""``ghc_gym/KukaLemniscate-v0``: the end effector tracks a lemniscate; elbow and posture compete."""
+"""``ghc_gym/KukaLemniscate-v1``: the end effector tracks a lemniscate; elbow and posture compete."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``ghc_gym/KukaObstacle-v0``: a moving obstacle crosses the end effector's path."""
+"""``ghc_gym/KukaObstacle-v1``: a moving obstacle crosses the end effector's path."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``ghc_gym/KukaPrioritySwitch-v0``: static conflicting targets, the hierarchy decides who wins."""
+"""``ghc_gym/KukaPrioritySwitch-v1``: static conflicting targets, the hierarchy decides who wins."""
 
 from __future__ import annotations
 

@@ -8,10 +8,10 @@ __all__ = ["ENV_SPECS", "register_envs"]
 
 #: id -> (entry point, max_episode_steps)
 ENV_SPECS: dict[str, tuple[str, int]] = {
-    "ghc_gym/KukaPrioritySwitch-v0": ("ghc_gym.envs.priority_switch:KukaPrioritySwitchEnv", 2500),
-    "ghc_gym/KukaLemniscate-v0": ("ghc_gym.envs.lemniscate:KukaLemniscateEnv", 2500),
-    "ghc_gym/KukaForce-v0": ("ghc_gym.envs.force:KukaForceEnv", 500),
-    "ghc_gym/KukaObstacle-v0": ("ghc_gym.envs.obstacle:KukaObstacleEnv", 1000),
+    "ghc_gym/KukaPrioritySwitch-v1": ("ghc_gym.envs.priority_switch:KukaPrioritySwitchEnv", 2500),
+    "ghc_gym/KukaLemniscate-v1": ("ghc_gym.envs.lemniscate:KukaLemniscateEnv", 2500),
+    "ghc_gym/KukaForce-v1": ("ghc_gym.envs.force:KukaForceEnv", 500),
+    "ghc_gym/KukaObstacle-v1": ("ghc_gym.envs.obstacle:KukaObstacleEnv", 1000),
 }
 
 

@@ -228,6 +228,7 @@ _NUMERIC_CONTROLLER_OPTIONS = (
     "damping",
     "slack_weight",
     "eps",
+    "max_task_acceleration",
     "weight_ratio",
 )
 

@@ -1,6 +1,6 @@
 """Section 6.2 (Figs. 9 and 10): reach a table and push on it, the end-effector task rising to the top.
 
-``KukaForce-v0``: the run starts with the elbow on top (``2>1>3``), the tool above its target and
+``KukaForce-v1``: the run starts with the elbow on top (``2>1>3``), the tool above its target and
 pointing up; at :data:`SWITCH_TIME` the hierarchy moves to ``1>2>3`` (eq. 15, :data:`TRANSITION`).
 The end effector then turns down, reaches the table and, once the measured force exceeds the
 contact threshold, regulates the vertical force while holding the horizontal position. Reported:

@@ -1,6 +1,6 @@
 """Section 6.1 with a moving end-effector target (Figs. 6 to 8): a lemniscate under priority switching.
 
-The schedule of the static experiment is played in ``KukaLemniscate-v0`` (end effector on a
+The schedule of the static experiment is played in ``KukaLemniscate-v1`` (end effector on a
 lemniscate of period 2 pi s, kp = 100, kd = 20; static elbow and posture targets) with GHC and 2 s
 eq. 15 transitions. Reported: the desired and actual paths (Fig. 6), the task errors (Fig. 7), the
 joint velocities and torques against their limits (Fig. 8) with the largest ratios, and the

@@ -1,6 +1,6 @@
 """Section 6.3 (Fig. 11): constant non-strict priorities between the end effector and the elbow.
 
-``KukaPrioritySwitch-v0`` with the paper-like static targets (the end-effector and elbow targets
+``KukaPrioritySwitch-v1`` with the paper-like static targets (the end-effector and elbow targets
 conflict) and a constant priority matrix: ``alpha_12`` (the priority of the elbow with respect to
 the end effector) in {0.2, 0.5, 0.8}, ``alpha_21 = 1 - alpha_12``, the posture strictly below
 both. The higher ``alpha_12``, the more the elbow restricts the end effector: the elbow error

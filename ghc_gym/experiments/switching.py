@@ -1,7 +1,7 @@
 """Section 6.1 with static targets (Figs. 2 to 5, Table 1): priority switching, GHC vs HQP.
 
 The schedule ``3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3`` (phases of ``Settings.phase_duration``,
-10 s as in the paper) is played in ``KukaPrioritySwitch-v0`` with the paper-like static targets,
+10 s as in the paper) is played in ``KukaPrioritySwitch-v1`` with the paper-like static targets,
 three times: GHC with eq. 15 transitions of 0.005 s (Fig. 3) and 2 s (Fig. 4), and HQP, which
 switches instantly (Fig. 2). Joint velocity and torque limits are on. Reported: the steady-state
 error of every task in every phase (Table 1, GHC and HQP side by side with their relative gap),

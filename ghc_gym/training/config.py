@@ -106,7 +106,7 @@ def load_hyperparams(conf_file: str | Path, env_id: str) -> dict[str, Any]:
 
 
 def env_name(env_id: str) -> str:
-    """A file-name friendly env name: ``ghc_gym/KukaObstacle-v0`` -> ``KukaObstacle-v0``."""
+    """A file-name friendly env name: ``ghc_gym/KukaObstacle-v1`` -> ``KukaObstacle-v1``."""
     return env_id.split("/")[-1].split(":")[-1]
 
 

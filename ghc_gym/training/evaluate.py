@@ -291,7 +291,7 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
         help="sb3:PATH, cmaes:PATH, fixed:1>2>3, alpha:V12,V13,V23, schedule:paper, scripted, random "
         "(repeatable)",
     )
-    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v0", help="env id (default: %(default)s)")
+    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v1", help="env id (default: %(default)s)")
     parser.add_argument("--env-kwargs", default=None, help="env keyword arguments: YAML/JSON mapping or file")
     parser.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")

@@ -75,7 +75,7 @@ def read_run_config(run_dir: str | Path) -> dict[str, Any]:
 def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``ghc-gym train`` to ``parser``."""
     parser.add_argument("--algo", choices=ALGOS, required=True, help="learning algorithm")
-    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v0", help="env id (default: %(default)s)")
+    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v1", help="env id (default: %(default)s)")
     parser.add_argument(
         "--env-kwargs", default=None, help="env keyword arguments: a YAML/JSON mapping or a file holding one"
     )
