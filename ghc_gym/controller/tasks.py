@@ -13,6 +13,7 @@ inverse operational-space inertia (eq. 3).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -56,10 +57,14 @@ class TaskTerms(NamedTuple):
 
 
 def _vector(value: Sequence[float] | np.ndarray, size: int, name: str) -> np.ndarray:
-    arr = np.array(value, dtype=float).reshape(-1)
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be {size} numbers, got {value!r}") from None
     if arr.shape != (size,):
         raise ValueError(f"{name} must have {size} entries, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
+    # A finite sum of squares means finite entries (cheap: targets are set every tick).
+    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return arr
 
