@@ -1,0 +1,181 @@
+"""Action and state fuzz over every env x action mode x parametrisation (hypothesis).
+
+Each example starts an env from an extreme state set through ``reset(options={"qpos", "qvel"})``
+(the stretched arm, joints at their limits, velocities near and past their bounds) and sends
+extreme, rapidly alternating or random actions, one control tick per step. Asserted at every
+step: no exception, a finite observation and reward, torques within their bounds; and, whenever
+braking was possible, the velocity and braking-distance bounds held with zero slack. The oracle
+for "braking possible": an LP finds some ``qdd`` that meets the torque bounds and the next-velocity
+bounds with zero slack at that state. Otherwise the episode goes on with the slack or ends with a
+reason (``info["termination_reason"]``). The counts of steps and of states with braking possible
+are asserted, so the check is not vacuous; ``benchmarks/fuzz.py`` runs more examples and writes
+them out.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+import ghc_gym  # noqa: F401 - registers the envs
+from ghc_gym.controller import generalized_projectors, next_velocity_bounds
+from ghc_gym.envs.registration import ENV_SPECS
+
+ENV_IDS = sorted(ENV_SPECS)
+STEPS = 25
+#: MuJoCo integrates its own model of the arm (and adds its contact forces): the next velocity may
+#: differ from the controller's by this share of the bound.
+MODEL_MARGIN = 0.01
+
+
+def task_jacobian(ctrl, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The stacked task Jacobian at (q, v) with the tasks' current targets (no integration)."""
+    state = ctrl.model.compute(q, v)
+    return np.concatenate([t.terms(state, 0.0).jacobian for t in ctrl.tasks])
+
+
+def braking_possible(ctrl, q, v, jacobian, alpha, contact_torque) -> tuple[bool, object]:
+    """LP oracle: the torque and next-velocity bounds are feasible with zero slack at (q, v).
+
+    Over GHC's own accelerations ``qdd = S u`` (``S = [P_1 ... P_nt]`` at this state and these
+    priorities): with tasks deleted or projected out, some accelerations are out of its reach.
+    """
+    state = ctrl.model.compute(q, v)
+    S = np.hstack(list(generalized_projectors(jacobian, alpha, ctrl.task_dims, ctrl.eps)))
+    lim = ctrl.limits
+    h = state.bias - (0.0 if contact_torque is None else contact_torque)
+    MS = state.mass_matrix @ S
+    b = next_velocity_bounds(lim, q, v)
+    A = np.vstack([MS, -MS, S, -S])
+    ub = np.concatenate([lim.tau_max - h, lim.tau_max + h, (b.upper - v) / ctrl.dt, (v - b.lower) / ctrl.dt])
+    k = S.shape[1]
+    res = linprog(np.zeros(k), A_ub=A, b_ub=ub - 1e-6, bounds=[(None, None)] * k, method="highs")
+    return res.status == 0, b
+
+
+def start_state(kind: str, v_scale: float, rng: np.random.Generator, spec, limits) -> tuple:
+    n = spec.n_joints
+    if kind == "stretched":
+        q = np.zeros(n)
+    elif kind == "at_limits":
+        q = rng.choice([-1.0, 1.0], n) * 0.999 * limits.q_max
+    else:
+        q = rng.uniform(0.9 * limits.q_min, 0.9 * limits.q_max)
+    v = rng.choice([-1.0, 1.0], n) * v_scale * limits.v_max * rng.uniform(0.5, 1.0, n)
+    return q, v
+
+
+def actions(pattern: str, shape: tuple[int, ...], rng: np.random.Generator) -> list[np.ndarray]:
+    if pattern == "extreme":
+        return [rng.choice([-1.0, 1.0], shape) for _ in range(STEPS)]
+    if pattern == "alternating":
+        a = rng.choice([-1.0, 1.0], shape)
+        return [a * (-1) ** k for k in range(STEPS)]
+    return [rng.uniform(-1.0, 1.0, shape) for _ in range(STEPS)]
+
+
+class Counts:
+    examples = steps = braking_possible = braking_impossible = ended = 0
+
+
+def fuzz_episode(env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed, counts=Counts):
+    """One fuzzed episode; asserts the properties of the module docstring at every step."""
+    rng = np.random.default_rng(seed)
+    env = gym.make(
+        env_id,
+        preset=preset,
+        action_mode=action_mode,
+        parametrization=parametrization,
+        control_substeps=1,
+    ).unwrapped
+    q0, v0 = start_state(kind, v_scale, rng, env.robot, env.sim.limits)
+    obs, _ = env.reset(seed=seed, options={"qpos": q0, "qvel": v0})
+    assert np.all(np.isfinite(obs))
+    ctrl = env.controller
+    tau_max = env.sim.limits.tau_max
+    counts.examples += 1
+    for action in actions(pattern, env.action_space.shape, rng):
+        env._refresh()
+        contact = env._contact()
+        ct = None if contact is None else contact[0].T @ contact[1]
+        q, v = env.sim.q, env.sim.v
+        jacobian = task_jacobian(ctrl, q, v)
+        obs, reward, terminated, truncated, info = env.step(action)
+        # The priorities of that tick (one tick per step): the state before it, its alpha.
+        possible, bounds = braking_possible(ctrl, q, v, jacobian, info["alpha"], ct)
+        counts.steps += 1
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+        assert np.all(np.abs(info["tau"]) <= tau_max + 1e-9)
+        if terminated or truncated:
+            assert info["termination_reason"]
+            counts.ended += 1
+            break
+        if possible and not info["fallback"]:
+            counts.braking_possible += 1
+            assert info["slack_max"] <= 1e-9, info["active_limits"]
+            # MuJoCo's next velocity, on the joints away from MuJoCo's own joint-limit constraints
+            # (its soft limit forces act within a few hundredths of a radian of the range).
+            v = env.sim.v
+            lim = env.sim.limits
+            away = (env.sim.q < 0.98 * lim.q_max) & (env.sim.q > 0.98 * lim.q_min)
+            margin = MODEL_MARGIN * lim.v_max + 1e-9
+            assert np.all((v <= bounds.upper + margin) | ~away)
+            assert np.all((v >= bounds.lower - margin) | ~away)
+        else:
+            counts.braking_impossible += 1
+    env.close()
+
+
+fuzz_args = dict(
+    env_id=st.sampled_from(ENV_IDS),
+    action_mode=st.sampled_from(["alpha", "alpha_rate"]),
+    parametrization=st.sampled_from(["pairwise", "full"]),
+    preset=st.sampled_from(["paper", "real"]),
+    kind=st.sampled_from(["stretched", "at_limits", "random"]),
+    v_scale=st.sampled_from([0.0, 0.9, 1.0, 1.3, 3.0]),
+    pattern=st.sampled_from(["extreme", "alternating", "random"]),
+    seed=st.integers(0, 2**31 - 1),
+)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**fuzz_args)
+def test_fuzzed_episodes_keep_their_properties(
+    env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed
+):
+    fuzz_episode(env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed)
+
+
+@pytest.mark.slow
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**fuzz_args)
+def test_fuzzed_episodes_keep_their_properties_many(
+    env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed
+):
+    fuzz_episode(env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("action_mode", ["alpha", "alpha_rate"])
+@pytest.mark.parametrize("parametrization", ["pairwise", "full"])
+def test_every_combination_from_a_stretched_arm_past_its_bounds(env_id, action_mode, parametrization):
+    fuzz_episode(env_id, action_mode, parametrization, "paper", "stretched", 1.3, "alternating", 7)
+
+
+def test_the_fuzz_meets_states_with_and_without_braking_possible():
+    """The oracle's two branches both occur on a fixed sample, so the checks above are not vacuous."""
+
+    class Local(Counts):
+        examples = steps = braking_possible = braking_impossible = ended = 0
+
+    starts = [("random", 0.0), ("at_limits", 1.0), ("stretched", 3.0), ("random", 1.3)]
+    for k, (kind, v_scale) in enumerate(starts):
+        env_id = ENV_IDS[k % len(ENV_IDS)]
+        fuzz_episode(env_id, "alpha", "pairwise", "paper", kind, v_scale, "extreme", k, Local)
+    assert Local.steps >= 40
+    assert Local.braking_possible >= 0.3 * Local.steps
+    assert Local.braking_impossible > 0
