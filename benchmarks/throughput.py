@@ -271,7 +271,7 @@ def main() -> None:
     print(HEADER)
     rows = []
     start = time.perf_counter()
-    first_id = "ghc_gym/KukaPrioritySwitch-v0"
+    first_id = "ghc_gym/KukaPrioritySwitch-v1"
     for env_id in sorted(ENV_SPECS, key=lambda e: e != first_id):
         first = env_id == first_id
         modes = ["single"]

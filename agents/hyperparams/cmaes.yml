@@ -2,7 +2,7 @@
 # Each priority parameter is a sigmoid of n_basis Gaussian RBFs over episode time. One generation
 # costs population * episodes episodes; n_envs processes evaluate candidates in parallel;
 # n_timesteps caps the env steps of the whole search.
-ghc_gym/KukaObstacle-v0: &cmaes
+ghc_gym/KukaObstacle-v1: &cmaes
   n_envs: 2
   n_timesteps: !!float 1e7
   env_kwargs: {}
@@ -12,18 +12,18 @@ ghc_gym/KukaObstacle-v0: &cmaes
   episodes: 3
   sigma0: 2.0
 
-ghc_gym/KukaPrioritySwitch-v0:
+ghc_gym/KukaPrioritySwitch-v1:
   <<: *cmaes
   n_basis: 10
   env_kwargs:
     targets: paper
 
-ghc_gym/KukaLemniscate-v0:
+ghc_gym/KukaLemniscate-v1:
   <<: *cmaes
   n_basis: 10
   env_kwargs:
     targets: paper
 
-ghc_gym/KukaForce-v0:
+ghc_gym/KukaForce-v1:
   <<: *cmaes
   n_basis: 5

@@ -1,7 +1,7 @@
 # DQN on the ghc_gym envs through HierarchyActions: the action picks one of the strict orders of
 # the three tasks or a deletion of the first or second task, reached along eq. 15 in 0.1 s.
 # rl-baselines3-zoo's format (keys: env ids). 50 Hz policy: gamma 0.99 (~2 s horizon).
-ghc_gym/KukaObstacle-v0: &dqn
+ghc_gym/KukaObstacle-v1: &dqn
   n_envs: 1
   n_timesteps: !!float 5e5
   policy: MlpPolicy
@@ -26,14 +26,14 @@ ghc_gym/KukaObstacle-v0: &dqn
   policy_kwargs:
     net_arch: [256, 256]
 
-ghc_gym/KukaPrioritySwitch-v0:
+ghc_gym/KukaPrioritySwitch-v1:
   <<: *dqn
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaLemniscate-v0:
+ghc_gym/KukaLemniscate-v1:
   <<: *dqn
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaForce-v0:
+ghc_gym/KukaForce-v1:
   <<: *dqn
   n_timesteps: !!float 3e5

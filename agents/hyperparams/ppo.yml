@@ -1,8 +1,8 @@
 # PPO on the ghc_gym envs, in rl-baselines3-zoo's format (keys: env ids).
 # The policy acts at 50 Hz: gamma 0.99 is a horizon of ~2 s; observations and rewards normalized.
-# Runs unchanged with `python -m rl_zoo3.train --algo ppo --env ghc_gym/KukaObstacle-v0
+# Runs unchanged with `python -m rl_zoo3.train --algo ppo --env ghc_gym/KukaObstacle-v1
 # --gym-packages ghc_gym --conf-file agents/hyperparams/ppo.yml` and with `ghc-gym train --algo ppo`.
-ghc_gym/KukaObstacle-v0: &ppo
+ghc_gym/KukaObstacle-v1: &ppo
   n_envs: 2
   n_timesteps: !!float 1e6
   policy: MlpPolicy
@@ -24,14 +24,14 @@ ghc_gym/KukaObstacle-v0: &ppo
       pi: [256, 256]
       vf: [256, 256]
 
-ghc_gym/KukaPrioritySwitch-v0:
+ghc_gym/KukaPrioritySwitch-v1:
   <<: *ppo
   n_timesteps: !!float 2e6
 
-ghc_gym/KukaLemniscate-v0:
+ghc_gym/KukaLemniscate-v1:
   <<: *ppo
   n_timesteps: !!float 2e6
 
-ghc_gym/KukaForce-v0:
+ghc_gym/KukaForce-v1:
   <<: *ppo
   n_timesteps: !!float 5e5

@@ -1,6 +1,6 @@
 # SAC on the ghc_gym envs, in rl-baselines3-zoo's format (keys: env ids).
 # 50 Hz policy: gamma 0.99 (~2 s horizon); normalized observations and rewards.
-ghc_gym/KukaObstacle-v0: &sac
+ghc_gym/KukaObstacle-v1: &sac
   n_envs: 1
   n_timesteps: !!float 5e5
   policy: MlpPolicy
@@ -20,14 +20,14 @@ ghc_gym/KukaObstacle-v0: &sac
   policy_kwargs:
     net_arch: [256, 256]
 
-ghc_gym/KukaPrioritySwitch-v0:
+ghc_gym/KukaPrioritySwitch-v1:
   <<: *sac
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaLemniscate-v0:
+ghc_gym/KukaLemniscate-v1:
   <<: *sac
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaForce-v0:
+ghc_gym/KukaForce-v1:
   <<: *sac
   n_timesteps: !!float 3e5

@@ -1,7 +1,7 @@
 # TD3 on the ghc_gym envs, in rl-baselines3-zoo's format (keys: env ids).
 # 50 Hz policy: gamma 0.99 (~2 s horizon); normalized observations and rewards; Gaussian
 # exploration noise of 0.1 on the [-1, 1] priority actions.
-ghc_gym/KukaObstacle-v0: &td3
+ghc_gym/KukaObstacle-v1: &td3
   n_envs: 1
   n_timesteps: !!float 5e5
   policy: MlpPolicy
@@ -22,14 +22,14 @@ ghc_gym/KukaObstacle-v0: &td3
   policy_kwargs:
     net_arch: [400, 300]
 
-ghc_gym/KukaPrioritySwitch-v0:
+ghc_gym/KukaPrioritySwitch-v1:
   <<: *td3
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaLemniscate-v0:
+ghc_gym/KukaLemniscate-v1:
   <<: *td3
   n_timesteps: !!float 1e6
 
-ghc_gym/KukaForce-v0:
+ghc_gym/KukaForce-v1:
   <<: *td3
   n_timesteps: !!float 3e5
