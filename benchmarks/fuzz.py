@@ -3,7 +3,8 @@
 Random draws of (env, action mode, parametrisation, preset, start state, action pattern), each
 an episode of 25 control ticks checked as in the test (finite observation and reward, torques
 within bounds, and the limits held with zero slack whenever the LP oracle says braking was
-possible). Prints and writes how many steps and states had braking possible or not, and how
+possible with a margin). Prints and writes how many steps had braking possible, barely possible
+(a margin below ``BRAKING_MARGIN``, not checked) or impossible, and how
 many episodes ended early and why.
 
     python benchmarks/fuzz.py [--episodes 400] [--out FILE]   (from the repository root)
@@ -57,6 +58,7 @@ def main() -> None:
         "episodes": Counts.examples,
         "steps": Counts.steps,
         "steps_with_braking_possible": Counts.braking_possible,
+        "steps_with_braking_barely_possible": Counts.braking_barely,
         "steps_with_braking_impossible": Counts.braking_impossible,
         "episodes_ended_early": Counts.ended,
         "failures": len(failures),

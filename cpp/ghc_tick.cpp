@@ -14,6 +14,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // Same constants as ghc_gym/controller/base.py.
 constexpr double kActiveTol = 1e-6;
 constexpr double kTorqueTol = 1e-4;
+// Growth of the slack penalty with the velocity excess (Controller._slack_weight).
+constexpr double kPenaltyGrowth = 10.0;
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -354,7 +356,16 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   int rows = 0;
   if (has_limits_) {
     P_.bottomRightCorner(ns, ns).diagonal().setConstant(2.0);
-    c_.tail(ns).setConstant(settings_.slack_weight);
+    // The exact penalty must outweigh the cost's pull on the velocity rows, which grows with the
+    // largest acceleration in play: the tasks' (at most max_task_acceleration per row) or the
+    // return from past a bound (the excess over dt). Same rule as Controller._slack_weight.
+    double excess = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      if (std::isfinite(upper_[j])) excess = std::max(excess, v[j] - upper_[j]);
+      if (std::isfinite(lower_[j])) excess = std::max(excess, lower_[j] - v[j]);
+    }
+    const double scale = std::max(1.0, kPenaltyGrowth * excess / dt / settings_.max_task_acceleration);
+    c_.tail(ns).setConstant(settings_.slack_weight * scale);
     int finite = 0;
     for (int j = 0; j < n_; ++j) finite += (std::isfinite(upper_[j]) ? 1 : 0) + (std::isfinite(lower_[j]) ? 1 : 0);
     rows = (limits_.torque ? 2 * n_ : 0) + finite + ns;

@@ -62,6 +62,10 @@ _ACTIVE_TOL = 1e-6
 #: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
 #: (covers HQP's cascade margin).
 _TORQUE_TOL = 1e-4
+#: Growth of the slack penalty with a velocity's excess over its bound (see
+#: :meth:`Controller._slack_weight`): set by the fuzz of ``tests/test_fuzz.py`` (at 1 the limits
+#: gave way in 1 of ~20,000 fuzzed ticks where braking was possible, at 10 in none).
+_PENALTY_GROWTH = 10.0
 
 
 class _Tick:
@@ -123,7 +127,8 @@ class Controller(ABC):
         torque_regularization: weight of ``||tau - tau_0||^2``; None uses ``regularization``. With
             0 the GHC cost separates per task, so lower tasks cannot affect higher ones at all.
         damping: ``d`` [s^-1], the viscous damping the regularization pulls towards.
-        slack_weight: linear penalty on the limit slacks.
+        slack_weight: linear penalty on the limit slacks (scaled up, per tick, from states past a
+            velocity bound: see :meth:`_slack_weight`).
         eps: dependence threshold of Algorithm 1.
         max_task_acceleration: ``a_max`` [m/s^2 or rad/s^2]: each task's right-hand side
             ``y_i = xdd_i^d - Jdot_i v`` is scaled down (direction kept) to
@@ -428,7 +433,22 @@ class Controller(ABC):
                 assembly.velocity_constraint(S, qdd0, state.v, tick.bounds, self.dt, ns, fixed_slack, margin)
             )
             constraints.append(assembly.slack_constraint(k, ns))
-        return assembly.quadratic_program(cost, constraints, ns, self.slack_weight)
+        return assembly.quadratic_program(cost, constraints, ns, self._slack_weight(tick))
+
+    def _slack_weight(self, tick: _Tick) -> float:
+        """The exact penalty of this tick: ``slack_weight * max(1, 10 e / (dt a_max))``.
+
+        ``e`` [rad/s] is the largest excess of a joint velocity over its bound. The penalty must
+        outweigh the cost's pull on the velocity rows, which grows with the largest acceleration
+        in play: the tasks' (at most ``max_task_acceleration`` per row, by their saturation) or the
+        return from past a bound (``e / dt``). Then the slacks are zero whenever the limits can
+        be met.
+        """
+        v, b = tick.state.v, tick.bounds
+        with np.errstate(invalid="ignore"):
+            over = np.concatenate([v - b.upper, b.lower - v])
+        excess = float(np.max(over[np.isfinite(over)], initial=0.0))
+        return self.slack_weight * max(1.0, _PENALTY_GROWTH * excess / self.dt / self.max_task_acceleration)
 
     def _run(self, problem: QuadraticProblem, level: int = 0) -> QPResult:
         """Solve with the controller's backend and options; count a retry."""
