@@ -332,6 +332,8 @@ class Controller(ABC):
     # ------------------------------------------------------------------ helpers
     @staticmethod
     def _joint_vector(label: str, value: np.ndarray, n: int) -> np.ndarray:
+        if value is None or isinstance(value, str | bytes | dict):
+            raise TypeError(f"{label} must be an array of {n} numbers, got {value!r}")
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
