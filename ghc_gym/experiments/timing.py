@@ -164,7 +164,7 @@ class TimingExperiment(Experiment):
         """Fig. 12: mean +- std against the number of tasks, per robot."""
         plt = pyplot()
         robots = list(runs)
-        fig, axes = plt.subplots(1, len(robots), figsize=(5.5 * len(robots), 4.2), squeeze=False)
+        fig, axes = plt.subplots(1, len(robots), figsize=(5.5 * len(robots), 4.8), squeeze=False)
         for ax, robot in zip(axes[0], robots, strict=True):
             for k, (controller, limits) in enumerate((c, lc) for lc in LIMIT_CASES for c in CONTROLLERS):
                 rows = [
@@ -196,11 +196,12 @@ class TimingExperiment(Experiment):
             )
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7, loc="upper left")
+        icub_note = "\nthe iCub: its URDF limits, gravity" if "icub" in robots else ""
         fig.suptitle(
-            f"Time per tick on random problems (Fig. 12): median and 10-90 % range, reference engine, "
-            f"solver {settings.solver or DEFAULT_SOLVER}\n{PRESET_LABEL[preset]} "
-            "(the iCub: its URDF limits, gravity)",
-            fontsize=10,
+            f"Fig. 12: time per tick on random problems, median and 10-90 % range\n"
+            f"GHC and HQP on the reference engine (solver {settings.solver or DEFAULT_SOLVER})\n"
+            f"{PRESET_LABEL[preset]}{icub_note}",
+            fontsize=9,
         )
         return [save(fig, out / f"timing_{preset}.png")]
 
