@@ -363,3 +363,17 @@ def test_closed_loop_runs_agree_between_engines(env_id):
     compiled, reference = runs
     assert compiled.shape == reference.shape and len(compiled) == 500
     np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-6)
+
+
+def test_changed_gains_reach_the_compiled_engine():
+    """Gains and geometry set after the build are picked up (the engine rebuilds its copy)."""
+    rng = np.random.default_rng(5)
+    compiled, reference = pair(lambda: task_set("hybrid", np.random.default_rng(9)), "real", True)
+    q, v = SPEC.home, rng.normal(size=7) * 0.2
+    alpha = parse_hierarchy("1>2>3", 3)
+    assert_same(compiled.compute(q, v, alpha), reference.compute(q, v, alpha))
+    for ctrl in (compiled, reference):
+        ctrl.tasks[0].kp = 5.0
+        ctrl.tasks[0].force.ki = 3.0
+        ctrl.tasks[2].kd = 2.0
+    assert_same(compiled.compute(q, v, alpha), reference.compute(q, v, alpha))

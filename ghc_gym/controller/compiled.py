@@ -177,6 +177,10 @@ class CompiledEngine:
             offset += n if kind == 2 else _PARAM_SIZE[kind]
         self._n_params = offset
         self._pieces = [(_PIECES[type(task)], task) for task in ctrl.tasks]
+        # Every task object whose gains and geometry the engine copied (a hybrid task's force task too).
+        inner = [getattr(task, "force", None) for task in ctrl.tasks]
+        self._watched = [*ctrl.tasks, *(t for t in inner if t is not None)]
+        self._structure = self._structure_versions()
         limits = ctrl.limits
         empty = np.zeros(0)
         arrays = (
@@ -231,6 +235,9 @@ class CompiledEngine:
         self._controller = state["_controller"]
         self._tick = None  # rebuilt on first use: the controller may still be unpickling
 
+    def _structure_versions(self) -> list[int]:
+        return [getattr(t, "structure_version", 0) for t in self._watched]
+
     def last_problem(self) -> QuadraticProblem:
         """The last QP the engine solved, eq. 13 reduced: over ``[xi; s]``, ``qdd = qdd_0 + L xi``."""
         P, c, G, h = self._tick.last_problem()
@@ -249,8 +256,8 @@ class CompiledEngine:
             ``(status, out, params)``: the engine's status code, its output vector and the
             parameter vector after the tick.
         """
-        if self._tick is None:
-            self._build()
+        if self._tick is None or self._structure_versions() != self._structure:
+            self._build()  # first use, or a task's gains or geometry changed since the build
         params = self.parameters()
         out = np.empty(self._size)
         status = self._tick.compute(q, v, alpha, params, contact_torque, out)

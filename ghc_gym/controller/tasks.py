@@ -84,11 +84,34 @@ class Task(ABC):
         dim: task dimension ``m``.
     """
 
+    #: Attributes a compiled engine reads once (gains, geometry); setting one bumps
+    #: :attr:`structure_version`, so an engine built before rebuilds its copy.
+    _STRUCTURE = frozenset(
+        {
+            "frame",
+            "axes",
+            "direction",
+            "kp",
+            "kd",
+            "ki",
+            "kd_velocity",
+            "integral_limit",
+            "wrench_in_dynamics",
+            "safe_distance",
+            "dim",
+        }
+    )
+
     def __init__(self, name: str, dim: int) -> None:
         if not isinstance(name, str) or not name:
             raise ValueError(f"task name must be a non-empty string, got {name!r}")
         self.name = name
         self.dim = int(dim)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if name in Task._STRUCTURE:
+            object.__setattr__(self, "structure_version", getattr(self, "structure_version", 0) + 1)
+        object.__setattr__(self, name, value)
 
     @abstractmethod
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
