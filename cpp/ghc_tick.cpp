@@ -226,8 +226,7 @@ void GHCTick::saturate_targets() {
   }
 }
 
-void GHCTick::velocity_bounds(const VectorXd& q, const VectorXd& v) {
-  (void)v;
+void GHCTick::velocity_bounds(const VectorXd& q) {
   upper_.setConstant(n_, kInf);
   lower_.setConstant(n_, -kInf);
   upper_is_position_.setConstant(n_, false);
@@ -427,7 +426,7 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   const auto t1 = clock::now();
   task_terms(params);
   saturate_targets();
-  velocity_bounds(q, v);
+  velocity_bounds(q);
   const double t_tasks = seconds_since(t1);
   const auto t2 = clock::now();
   projectors(alpha);

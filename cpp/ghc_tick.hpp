@@ -95,7 +95,7 @@ class GHCTick {
  private:
   void task_terms(double* params);
   void saturate_targets();
-  void velocity_bounds(const VectorXd& q, const VectorXd& v);
+  void velocity_bounds(const VectorXd& q);
   void projectors(const MatrixXd& alpha);
   TickStatus solve(const VectorXd& v, const VectorXd& contact);
 

@@ -34,7 +34,7 @@ def _demo(args: argparse.Namespace) -> int:
     n_steps = int(round((schedule.duration + args.phase) / sim.dt))
     print(
         f"ghc_gym demo: {spec.name}, preset {args.preset!r}, controller {args.controller!r} "
-        f"({args.solver}), {n_steps} ticks at {1 / sim.dt:.0f} Hz"
+        f"({ctrl.engine} engine, solver {ctrl.solver}), {n_steps} ticks at {1 / sim.dt:.0f} Hz"
     )
     print(
         f"{'phase':>5} {'hierarchy':>10} {'t [s]':>6} {'ee [m]':>10} {'elbow [m]':>10} {'posture [rad]':>13}"
@@ -137,7 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--controller", choices=["ghc", "hqp", "weighted"], default="ghc")
     demo.add_argument("--robot", choices=["kuka_lwr4", "kuka_iiwa14"], default="kuka_lwr4")
     demo.add_argument("--preset", choices=["paper", "real"], default="paper", help="gravity and limits")
-    demo.add_argument("--solver", default="piqp", help="qpsolvers backend (default: piqp)")
+    demo.add_argument(
+        "--solver",
+        default=None,
+        help="a qpsolvers backend (runs the reference engine); default: the engine's own",
+    )
     demo.add_argument("--schedule", default="3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3")
     demo.add_argument("--phase", type=float, default=3.0, help="phase duration [s] (paper: 10)")
     demo.add_argument("--transition", type=float, default=0.5, help="eq. 15 transition time [s]")

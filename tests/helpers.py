@@ -1,8 +1,9 @@
 """Shared builders for controller tests."""
 
 import numpy as np
+from scipy.optimize import linprog
 
-from ghc_gym.controller import FramePositionTask, PostureTask, make_controller
+from ghc_gym.controller import FramePositionTask, PostureTask, make_controller, next_velocity_bounds
 from ghc_gym.robots import get_robot
 
 SPEC = get_robot("kuka_lwr4")
@@ -45,3 +46,20 @@ def well_conditioned(ctrl, q, threshold=0.05):
     s_ee = np.linalg.svd(state.frame("ee").jacobian[:3], compute_uv=False)
     s_el = np.linalg.svd(state.frame("elbow").jacobian[:3], compute_uv=False)
     return s_ee[2] > threshold and s_el[1] > threshold
+
+
+def limits_feasible(ctrl, q, v, contact_torque=None):
+    """LP oracle: some qdd meets the torque bounds and the next-velocity bounds with zero slack.
+
+    Over every ``qdd`` (GHC reaches them all when a task has nothing above it, as in a strict
+    hierarchy with the posture task last).
+    """
+    n = q.size
+    state = ctrl.model.compute(q, v)
+    lim = ctrl.limits
+    M, h = state.mass_matrix, state.bias - (0.0 if contact_torque is None else contact_torque)
+    b = next_velocity_bounds(lim, q, v)
+    A = np.vstack([M, -M, np.eye(n), -np.eye(n)])
+    ub = np.concatenate([lim.tau_max - h, lim.tau_max + h, (b.upper - v) / ctrl.dt, (v - b.lower) / ctrl.dt])
+    res = linprog(np.zeros(n), A_ub=A, b_ub=ub - 1e-6, bounds=[(None, None)] * n, method="highs")
+    return res.status == 0

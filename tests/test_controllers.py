@@ -4,7 +4,6 @@ import itertools
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from ghc_gym.controller import (
     CONTROLLERS,
@@ -17,7 +16,15 @@ from ghc_gym.controller import (
 )
 from ghc_gym.robots import get_robot
 
-from .helpers import SPEC, controller, random_state, randomize_targets, three_tasks, well_conditioned
+from .helpers import (
+    SPEC,
+    controller,
+    limits_feasible,
+    random_state,
+    randomize_targets,
+    three_tasks,
+    well_conditioned,
+)
 
 ORDERS = [list(p) for p in itertools.permutations(range(3))]  # 0-based, highest first
 
@@ -230,21 +237,6 @@ def test_qp_equals_dense_least_squares_when_no_limit_is_active(limits, rng):
     assert checked >= 10
 
 
-def _feasible_without_slack(ctrl, q, v, contact_torque=None):
-    """LP feasibility of the hard limits in qdd alone (GHC's S has full row rank here)."""
-    state = ctrl.model.compute(q, v)
-    lim = ctrl.limits
-    c = np.zeros(7) if contact_torque is None else contact_torque
-    M, h = state.mass_matrix, state.bias - c
-    from ghc_gym.controller import next_velocity_bounds
-
-    b = next_velocity_bounds(lim, q, v)
-    A = np.vstack([M, -M, np.eye(7), -np.eye(7)])
-    ub = np.concatenate([lim.tau_max - h, lim.tau_max + h, (b.upper - v) / ctrl.dt, (v - b.lower) / ctrl.dt])
-    res = linprog(np.zeros(7), A_ub=A, b_ub=ub - 1e-6, bounds=[(None, None)] * 7, method="highs")
-    return res.status == 0
-
-
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
 @pytest.mark.parametrize("preset", ["paper", "real"])
 def test_hard_constraints_and_exact_slacks(name, preset, rng):
@@ -262,7 +254,7 @@ def test_hard_constraints_and_exact_slacks(name, preset, rng):
         residual = state.mass_matrix @ d.qdd + state.bias - out.tau - contact
         np.testing.assert_allclose(residual, 0.0, atol=1e-6 * (1 + ctrl.limits.tau_max.max()))
         assert np.all(np.abs(out.tau) <= ctrl.limits.tau_max)
-        if _feasible_without_slack(ctrl, q, v, contact):
+        if limits_feasible(ctrl, q, v, contact):
             assert d.slack.max() < 1e-8, (d.slack, d.active_limits)
         n_active += bool(d.active_limits)
     assert n_active >= 3  # the check exercised active limits
@@ -282,7 +274,7 @@ def test_solution_from_10_percent_past_velocity_bound(name):
             assert np.all(np.isfinite(out.tau)) and np.all(np.abs(out.tau) <= ctrl.limits.tau_max)
             assert sign * d.qdd[joint] < 0.0  # it brakes
             np.testing.assert_allclose(np.delete(d.slack, joint), 0.0, atol=1e-9)
-            if _feasible_without_slack(ctrl, q, v):  # light distal joints brake in one tick
+            if limits_feasible(ctrl, q, v):  # light distal joints brake in one tick
                 assert d.slack[joint] < 1e-9
             else:  # braking to the bound in one tick needs ~120 rad/s^2: beyond 1.5 N m
                 assert d.slack[joint] > 0.0

@@ -9,10 +9,11 @@ count of such ticks is asserted too, so the check is not vacuous.
 import gymnasium as gym
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 import ghc_gym  # noqa: F401 - registers the envs
 from ghc_gym.controller import next_velocity_bounds
+
+from .helpers import limits_feasible
 
 FAR = 1000.0  # [m]
 
@@ -42,20 +43,6 @@ CASES = {
 }
 
 
-def _limits_feasible(ctrl, q, v, contact_torque):
-    """Whether some qdd meets the torque bounds and the next-velocity bounds with zero slack."""
-    n = q.size
-    state = ctrl.model.compute(q, v)
-    lim = ctrl.limits
-    h = state.bias - (0.0 if contact_torque is None else contact_torque)
-    M = state.mass_matrix
-    b = next_velocity_bounds(lim, q, v)
-    A = np.vstack([M, -M, np.eye(n), -np.eye(n)])
-    ub = np.concatenate([lim.tau_max - h, lim.tau_max + h, (b.upper - v) / ctrl.dt, (v - b.lower) / ctrl.dt])
-    res = linprog(np.zeros(n), A_ub=A, b_ub=ub - 1e-6, bounds=[(None, None)] * n, method="highs")
-    return res.status == 0, b
-
-
 @pytest.mark.parametrize("preset", ["paper", "real"])
 @pytest.mark.parametrize("env_id", sorted(CASES))
 def test_limits_hold_with_targets_a_kilometre_away(env_id, preset):
@@ -70,7 +57,8 @@ def test_limits_hold_with_targets_a_kilometre_away(env_id, preset):
         contact = env._contact()
         ct = None if contact is None else contact[0].T @ contact[1]
         q, v = env.sim.q, env.sim.v
-        ok, bounds = _limits_feasible(ctrl, q, v, ct)
+        ok = limits_feasible(ctrl, q, v, ct)
+        bounds = next_velocity_bounds(ctrl.limits, q, v)
         _, _, terminated, truncated, info = env.step(action)
         assert not info["fallback"]
         ticks += 1

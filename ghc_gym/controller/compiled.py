@@ -175,7 +175,6 @@ class CompiledEngine:
             elif kind == 4:
                 self._integrators.append((task.force, offset + 5))  # type: ignore[attr-defined]
             offset += n if kind == 2 else _PARAM_SIZE[kind]
-        self._n_params = offset
         self._pieces = [(_PIECES[type(task)], task) for task in ctrl.tasks]
         # Every task object whose gains and geometry the engine copied (a hybrid task's force task too).
         inner = [getattr(task, "force", None) for task in ctrl.tasks]
@@ -248,13 +247,12 @@ class CompiledEngine:
         return np.concatenate([a for pieces, task in self._pieces for a in pieces(task)])
 
     def compute(
-        self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None, start: float
-    ) -> tuple[int, np.ndarray, np.ndarray]:
-        """Run one tick (inputs validated by the controller).
+        self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None
+    ) -> tuple[int, np.ndarray]:
+        """Run one tick (inputs validated by the controller); the force integrators advance.
 
         Returns:
-            ``(status, out, params)``: the engine's status code, its output vector and the
-            parameter vector after the tick.
+            ``(status, out)``: the engine's status code and its output vector (see ``layout``).
         """
         if self._tick is None or self._structure_versions() != self._structure:
             self._build()  # first use, or a task's gains or geometry changed since the build
@@ -263,7 +261,7 @@ class CompiledEngine:
         status = self._tick.compute(q, v, alpha, params, contact_torque, out)
         for task, index in self._integrators:
             task.integral = float(params[index])
-        return status, out, params
+        return status, out
 
     def output(self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque, start: float):
         """One tick as a :class:`~ghc_gym.controller.base.ControlOutput`.
@@ -272,7 +270,7 @@ class CompiledEngine:
             QPSolveError: the QP failed (the message says how).
             ValueError: the torque is not finite.
         """
-        status, out, _ = self.compute(q, v, alpha, contact_torque, start)
+        status, out = self.compute(q, v, alpha, contact_torque)
         ctrl = self._controller
         if status:
             message = _STATUS.get(status, f"engine status {status}")
