@@ -199,6 +199,7 @@ def test_random_problems_cover_the_cases():
 
 def test_rank_deficient_stacks():
     """Stretched arm (q = 0): the ee and elbow Jacobians lose rank; a redundant ee copy."""
+
     def tasks():
         return [
             FramePositionTask("ee", "ee", [0.1, 0.1, 1.0]),

@@ -29,7 +29,6 @@ from .helpers import SPEC, controller, three_tasks
 seeds = st.integers(0, 2**32 - 1)
 
 
-
 def reference_model_compute(model, q, v):
     """RobotModel.compute as it was: computeAllTerms, then kinematics at zero acceleration."""
     m, d = model.model, model.data
@@ -74,7 +73,6 @@ def reference_bounds(limits, q, v):
     )
 
 
-
 def random_state(rng, ctrl, q_scale=0.95, v_scale=0.9):
     """Near the limits: positions over most of the range, velocities up to ``v_scale v_max``."""
     q = rng.uniform(-q_scale, q_scale, 7) * SPEC.q_limit
@@ -95,7 +93,6 @@ def random_limits(rng, n=7):
         velocity=bool(rng.random() < 0.8),
         torque=bool(rng.random() < 0.8),
     )
-
 
 
 # ---------------------------------------------------------------------- model
@@ -152,7 +149,6 @@ def test_validate_alpha_fast_check_keeps_errors():
         with pytest.raises(ValueError, match=match):
             validate_alpha(bad, 3)
     assert validate_alpha(np.zeros((0, 0))).shape == (0, 0)
-
 
 
 # ---------------------------------------------------------------------- controllers

@@ -24,9 +24,25 @@ ghc_gym/KukaObstacle-v1: &ppo
       pi: [256, 256]
       vf: [256, 256]
 
+# The switch env learns with a discrete choice among hierarchies at 10 Hz on 250 Hz control: the
+# continuous 50 Hz set-up did not learn in 300k steps (a single 20 ms choice barely moves the arm,
+# so its advantage drowns in the noise). 500 steps = the 50 s of the five 10 s phases; gamma 0.95 is
+# a ~2 s horizon, the time the arm takes to settle after a switch (PD slow pole 1.6 1/s).
 ghc_gym/KukaPrioritySwitch-v1:
   <<: *ppo
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 1e6
+  env_kwargs:
+    timestep: 0.004
+    control_substeps: 25
+    max_episode_steps: 500
+  env_wrapper:
+    - ghc_gym.envs.HierarchyActions:
+        hierarchies: ["1>2>3", "1>3>2", "2>1>3", "2>3>1", "3>1>2", "3>2>1", "1>3", "2>3"]
+        transition_time: 0.1
+  n_steps: 512
+  batch_size: 128
+  gamma: 0.95
+  ent_coef: 0.01
 
 ghc_gym/KukaLemniscate-v1:
   <<: *ppo

@@ -569,8 +569,3 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         if key != self._refreshed_key:
             self._refreshed_key = key
             self._before_tick()
-
-
-
-
-

@@ -11,7 +11,8 @@ Columns: ``return`` (mean, ``std_seeds`` across training seeds, ``std_episodes``
 mean error norm over the episode's steps [m or rad]; ``limit_activity``, the fraction of steps in
 which a joint bound was active; ``jerk``, the joint-jerk integral
 ``sum_k ||q''_k - q''_{k-1}||_1`` at the policy rate [rad/s^2]; ``fallbacks``, steps in which a QP
-failed; ``length``, steps per episode.
+failed; ``length``, steps per episode. ``results.json`` also holds every episode's return
+(``episode_returns[spec][policy][episode]``), for paired comparisons on the shared seeds.
 """
 
 from __future__ import annotations
@@ -220,6 +221,7 @@ def evaluate(
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
+    episode_returns: dict[str, list[list[float]]] = {}
     seeds = [seed + k for k in range(episodes)]
     for index, spec in enumerate(specs):
         slug = f"{index + 1:02d}_{_slug(spec)}"
@@ -257,6 +259,7 @@ def evaluate(
                     print(f"wrote {written}")
         reference.close()
         rows.append(_summarize(spec, per_policy))
+        episode_returns[spec] = [[m["return"] for m in results] for results in per_policy]
     if verbose:
         print(format_table(rows), end="")
     if out_dir is not None:
@@ -270,6 +273,7 @@ def evaluate(
             "seeds": seeds,
             "max_episode_steps": max_episode_steps,
             "results": rows,
+            "episode_returns": episode_returns,
         }
         (out_dir / "results.json").write_text(json.dumps(meta, indent=2))
         header = (
