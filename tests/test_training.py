@@ -23,7 +23,7 @@ from ghc_gym.cli import main as cli_main  # noqa: E402
 from ghc_gym.schedules import Schedule, SchedulePolicy  # noqa: E402
 from ghc_gym.training.cmaes import PriorityProfile, ProfilePolicy  # noqa: E402
 from ghc_gym.training.config import load_hyperparams, parse_kwargs, parse_overrides  # noqa: E402
-from ghc_gym.training.curves import collect_curves, plot_learning_curves  # noqa: E402
+from ghc_gym.training.curves import collect_curves, plot_learning_curves, setup_label  # noqa: E402
 from ghc_gym.training.policies import FixedPolicy, ScriptedPolicy, load_policies  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -261,7 +261,11 @@ def test_config_parsing_is_safe_and_zoo_compatible(tmp_path):
     for algo in ("ppo", "sac", "td3", "dqn"):
         for env_id in ghc_gym.envs.registration.ENV_SPECS:
             hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", env_id)
-            assert hp["gamma"] == 0.99 and hp["normalize"] == {"norm_obs": True, "norm_reward": True}
+            assert hp["normalize"] == {"norm_obs": True, "norm_reward": True}
+            # every set-up discounts over ~2 s of simulated time, whatever its decision rate
+            kw = hp.get("env_kwargs") or {}
+            period = kw.get("control_substeps", 20) * kw.get("timestep", 0.001)
+            assert period / (1 - hp["gamma"]) == pytest.approx(2.0, rel=1e-6), (algo, env_id)
             assert isinstance(hp["policy_kwargs"], dict) and hp["n_timesteps"] >= 1e5
 
 
@@ -279,15 +283,43 @@ def test_fixed_alpha_policy_is_non_strict():
 def test_learning_curves_from_the_runs(runs, tmp_path):
     log, _ = runs
     curves = collect_curves(log)
-    assert set(curves[ENV]) == {"ppo", "sac", "cmaes"} and set(curves["ghc_gym/KukaForce-v1"]) == {"td3"}
-    ((seed, steps, returns),) = curves[ENV]["ppo"]
+    setup = setup_label(ENV, FAST_KW, STEPS)
+    assert setup == "ghc_gym/KukaObstacle-v1 {control_substeps: 5, max_episode_steps: 25, timestep: 0.004}"
+    assert set(curves) == {
+        setup_label(e, FAST_KW, STEPS) for e in (ENV, "ghc_gym/KukaForce-v1", "ghc_gym/KukaPrioritySwitch-v1")
+    }
+    assert set(curves[setup]) == {"ppo", "sac", "cmaes"}
+    assert set(curves[setup_label("ghc_gym/KukaForce-v1", FAST_KW, STEPS)]) == {"td3"}
+    ((seed, steps, returns),) = curves[setup]["ppo"]
     assert seed == 0 and len(steps) == len(returns) >= 1 and np.all(returns < 0)
     written = plot_learning_curves(log, tmp_path)
+    suffix = "_control-substeps-5_max-episode-steps-25_timestep-0.004.png"
     assert sorted(p.name for p in written) == [
-        "learning_curves_KukaForce-v1.png",
-        "learning_curves_KukaObstacle-v1.png",
-        "learning_curves_KukaPrioritySwitch-v1.png",
+        f"learning_curves_KukaForce-v1{suffix}",
+        f"learning_curves_KukaObstacle-v1{suffix}",
+        f"learning_curves_KukaPrioritySwitch-v1{suffix}",
     ]
+
+
+def test_learning_curves_keep_set_ups_apart(runs, tmp_path):
+    """A copy of a run under another preset is another set-up, with a figure of its own."""
+    import shutil
+
+    import yaml
+
+    log, dirs = runs
+    other = tmp_path / "logs"
+    shutil.copytree(dirs["ppo"], other / "ppo" / "KukaObstacle-v1_0")
+    shutil.copytree(dirs["ppo"], other / "real" / "ppo" / "KukaObstacle-v1_0")
+    config_path = other / "real" / "ppo" / "KukaObstacle-v1_0" / "config.yml"
+    config = yaml.safe_load(config_path.read_text())
+    config["env_kwargs"] = {"preset": "real"}
+    config["max_episode_steps"] = None
+    config_path.write_text(yaml.safe_dump(config))
+    curves = collect_curves(other)
+    assert set(curves) == {setup_label(ENV, FAST_KW, STEPS), "ghc_gym/KukaObstacle-v1 {preset: real}"}
+    names = sorted(p.name for p in plot_learning_curves(other, tmp_path / "figures"))
+    assert "learning_curves_KukaObstacle-v1_preset-real.png" in names and len(names) == 2
 
 
 def test_rl_zoo3_trains_with_the_conf_file_unchanged(tmp_path):

@@ -1,12 +1,16 @@
-"""Learning curves: mean and std over seeds against env steps, per env and algorithm.
+"""Learning curves: mean and std over seeds against env steps, per env set-up and algorithm.
 
 Reads every ``evaluations.npz`` (written by EvalCallback, and by CMA-ES once per generation)
-under a log folder, with the run's ``config.yml`` beside it for the env, algorithm and seed.
+under a log folder, with the run's ``config.yml`` beside it for the env, its keyword arguments,
+the algorithm and the seed. Runs of one env id with different keyword arguments (another preset,
+control rate or phase order) are different set-ups, with returns on different scales: each set-up
+gets its own figure.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,11 +19,34 @@ import numpy as np
 
 from ghc_gym.training.config import env_name
 
-__all__ = ["collect_curves", "main", "plot_learning_curves"]
+__all__ = ["collect_curves", "main", "plot_learning_curves", "setup_label"]
+
+
+def setup_label(env_id: str, env_kwargs: dict | None, max_episode_steps: int | None = None) -> str:
+    """``env_id`` followed by its keyword arguments, sorted: ``"ghc_gym/X-v1 {preset: real}"``."""
+    kwargs = dict(env_kwargs or {})
+    if max_episode_steps:
+        kwargs["max_episode_steps"] = int(max_episode_steps)
+    if not kwargs:
+        return env_id
+    return env_id + " {" + ", ".join(f"{k}: {kwargs[k]}" for k in sorted(kwargs)) + "}"
+
+
+def _file_stem(label: str) -> str:
+    name, _, kwargs = label.partition(" ")
+    stem = env_name(name)
+    if kwargs:
+        stem += "_" + "_".join(
+            re.sub(r"[^A-Za-z0-9.]+", "-", part.strip(" {}")).strip("-") for part in kwargs.split(",")
+        )
+    return stem
 
 
 def collect_curves(log_folder: str | Path) -> dict[str, dict[str, list[tuple[int, np.ndarray, np.ndarray]]]]:
-    """``{env_id: {algo: [(seed, timesteps, mean return per evaluation), ...]}}`` of the runs."""
+    """``{set-up: {algo: [(seed, timesteps, mean return per evaluation), ...]}}`` of the runs.
+
+    A set-up is :func:`setup_label` of the run's env id, env keyword arguments and episode limit.
+    """
     from ghc_gym.training.train import read_run_config
 
     curves: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
@@ -31,12 +58,16 @@ def collect_curves(log_folder: str | Path) -> dict[str, dict[str, list[tuple[int
         if len(data["timesteps"]) == 0:
             continue
         returns = np.asarray(data["results"], dtype=float).reshape(len(data["timesteps"]), -1).mean(axis=1)
-        curves[config["env_id"]][config["algo"]].append((int(config["seed"]), data["timesteps"], returns))
+        label = setup_label(config["env_id"], config.get("env_kwargs"), config.get("max_episode_steps"))
+        curves[label][config["algo"]].append((int(config["seed"]), data["timesteps"], returns))
     return {env: dict(algos) for env, algos in curves.items()}
 
 
 def plot_learning_curves(log_folder: str | Path, out: str | Path | None = None) -> list[Path]:
-    """One PNG per env: each algorithm's mean return over seeds (line) +- std (band).
+    """One PNG per env set-up: each algorithm's mean return over seeds (line) +- std (band).
+
+    The file is ``learning_curves_<EnvName>.png``, with the set-up's keyword arguments appended
+    to the name when there are any (``learning_curves_KukaObstacle-v1_preset-real.png``).
 
     Runs of different lengths are compared on the evaluation points all of them reached.
 
@@ -51,6 +82,7 @@ def plot_learning_curves(log_folder: str | Path, out: str | Path | None = None) 
 
     plt = pyplot()
     out_dir = Path(out) if out is not None else Path(log_folder)
+    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for env_id, algos in sorted(collect_curves(log_folder).items()):
         fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -63,9 +95,9 @@ def plot_learning_curves(log_folder: str | Path, out: str | Path | None = None) 
             ax.fill_between(steps, mean - std, mean + std, alpha=0.25)
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation return (mean +- std over seeds)")
-        ax.set_title(f"{env_id}: learning curves")
+        ax.set_title(f"{env_id}: learning curves", fontsize=10 if len(env_id) < 60 else 8)
         ax.legend(loc="lower right")
-        path = out_dir / f"learning_curves_{env_name(env_id)}.png"
+        path = out_dir / f"learning_curves_{_file_stem(env_id)}.png"
         save(fig, path)
         written.append(path)
     return written
