@@ -12,11 +12,16 @@ ghc_gym/KukaObstacle-v1: &cmaes
   episodes: 3
   sigma0: 2.0
 
+# The set-up of the PPO runs (agents/hyperparams/ppo.yml): 250 Hz control, a decision every 0.1 s,
+# 500 steps (the five 10 s phases); 10 RBFs, one per 5 s.
 ghc_gym/KukaPrioritySwitch-v1:
   <<: *cmaes
   n_basis: 10
+  generations: 20
   env_kwargs:
-    targets: paper
+    timestep: 0.004
+    control_substeps: 25
+    max_episode_steps: 500
 
 ghc_gym/KukaLemniscate-v1:
   <<: *cmaes
