@@ -31,6 +31,7 @@ FAST = "{control_substeps: 5, timestep: 0.004}"
 FAST_KW = {"control_substeps": 5, "timestep": 0.004}
 STEPS = 25
 ENV = "ghc_gym/KukaObstacle-v1"
+ENV_SWITCH = "ghc_gym/KukaPrioritySwitch-v1"
 ENV_ENV = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
 
 RUNS = {
@@ -349,3 +350,15 @@ def test_rl_zoo3_trains_with_the_conf_file_unchanged(tmp_path):
     assert config["gamma"] == 0.99 and config["n_envs"] == 1 and config["n_steps"] == 64
     assert config["normalize"] == {"norm_obs": True, "norm_reward": True, "gamma": 0.99}
     assert config["policy_kwargs"] == {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}
+
+
+def test_episode_series_mark_the_reward_phases(tmp_path):
+    """Recorded episodes carry the reward phase, and the figure marks each phase's changes."""
+    from ghc_gym.training.evaluate import plot_episode, run_episode
+
+    env = gym.make(ENV_SWITCH, max_episode_steps=10, phase_duration=0.1, **FAST_KW)  # 5 steps a phase
+    _, series = run_episode(env, FixedPolicy(env, "1>2>3"), seed=0, record=True)
+    assert list(series["phase"]) == [0, 0, 0, 0, 1, 1, 1, 1, 1, 2]
+    assert list(series["phase_order"][[0, 4, 9]]) == ["3>2>1", "1>2>3", "2>1>3"]  # the paper's phases
+    plot_episode(series, env.unwrapped.task_names, "phases", tmp_path / "episode.png")
+    assert (tmp_path / "episode.png").stat().st_size > 10_000

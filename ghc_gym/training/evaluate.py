@@ -87,6 +87,9 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
             series["time"].append(info["time"])
             series["alpha"].append(np.asarray(info["alpha"]).ravel())
             series["errors"].append([info["task_errors"][n] for n in names])
+            if hasattr(base, "phase"):  # reward phases: their index and the order their weights rank
+                series.setdefault("phase", []).append(base.phase)
+                series.setdefault("phase_order", []).append(base.scripted_hierarchy())
         if frames is not None:
             frames.append(env.render())
         if terminated or truncated:
@@ -169,7 +172,28 @@ def plot_episode(series: dict[str, np.ndarray], task_names: Sequence[str], title
     ax_e.set_xlabel("time since reset [s]")
     ax_e.set_ylabel("task error norm [m or rad]")
     ax_e.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    if "phase" in series:
+        _mark_phases(ax_a, ax_e, t, series["phase"], series["phase_order"])
     save(fig, path)
+
+
+def _mark_phases(ax_a: Any, ax_e: Any, t: np.ndarray, phase: np.ndarray, order: np.ndarray) -> None:
+    """Dashed lines at the reward-phase changes; each phase labelled with the order of its weights."""
+    starts = [0, *np.flatnonzero(np.diff(phase) != 0) + 1]
+    for k, i in enumerate(starts):
+        t0 = t[i] - (t[1] - t[0] if i > 0 and len(t) > 1 else 0.0)
+        if i > 0:
+            for ax in (ax_a, ax_e):
+                ax.axvline(t0, color="0.4", linestyle="--", linewidth=0.8)
+        ax_a.text(
+            t0,
+            0.5,
+            f" phase {k + 1}\n reward\n {order[i]}",
+            fontsize=7,
+            va="center",
+            color="0.3",
+            transform=ax_a.get_xaxis_transform(),
+        )
 
 
 def write_video(frames: list[np.ndarray], path: Path, fps: int) -> Path:
