@@ -1,0 +1,20 @@
+algo: cmaes
+env_id: ghc_gym/KukaObstacle-v1
+env_kwargs: {}
+seed: 0
+n_envs: 1
+total_timesteps: 10000000
+max_episode_steps: null
+eval_freq: 10000
+eval_episodes: 5
+checkpoint_freq: 0
+conf_file: agents/hyperparams/cmaes.yml
+hyperparams:
+  n_basis: 8
+  population: 12
+  generations: 10
+  episodes: 3
+  sigma0: 2.0
+device: cpu
+progress_bar: false
+verbose: 1
