@@ -362,3 +362,23 @@ def test_episode_series_mark_the_reward_phases(tmp_path):
     assert list(series["phase_order"][[0, 4, 9]]) == ["3>2>1", "1>2>3", "2>1>3"]  # the paper's phases
     plot_episode(series, env.unwrapped.task_names, "phases", tmp_path / "episode.png")
     assert (tmp_path / "episode.png").stat().st_size > 10_000
+
+
+def test_non_strict_search_ranks_its_grid(tmp_path):
+    """``agents/search_alpha.py`` plays every grid point and names the one of highest return."""
+    out = tmp_path / "search"
+    cmd = [
+        sys.executable, str(ROOT / "agents" / "search_alpha.py"), "--env", "ghc_gym/KukaPrioritySwitch-v1",
+        "--env-kwargs", FAST, "--max-episode-steps", "10", "--grid", "0,1", "--episodes", "1",
+        "--out", str(out),
+    ]  # fmt: skip
+    done = subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, text=True, timeout=300)
+    table = json.loads((out / "results.json").read_text())
+    returns = {row["policy"]: row["return"] for row in table["results"]}
+    assert len(returns) == 8 and table["seeds"] == [500]
+    best = json.loads((out / "best.json").read_text())["ranked"][0]["policy"]
+    assert returns[best] == max(returns.values()) and done.stdout.strip().endswith(f"best: {best}")
+    bad = subprocess.run(
+        [*cmd[:-2], "--grid", "0,2", "--out", str(out)], cwd=ROOT, capture_output=True, text=True
+    )
+    assert bad.returncode != 0 and "--grid values must lie in [0, 1]" in bad.stderr
