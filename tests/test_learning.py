@@ -13,8 +13,11 @@ the random policy and the worst fixed order, paired per seed, by at least a quar
 between the worst and the best fixed order, and by three standard errors of the paired
 difference. A learner that stays random, collapses onto a poor order or reads the observation
 wrongly fails one of the two; one that learned nothing but picked the best constant order may
-pass, which is why the closing assertion also checks that the learned policy uses more than one
-hierarchy.
+pass, which is why the second test also checks that the learned policy uses more than one
+hierarchy. Figures on the development machine: PPO -97.6, random -148.1, the fixed orders -83.2
+(``1>2>3``) to -148.2 (``3>1>2``): a paired gain of ~50 against a required ~16. At this budget
+the learned policy is still below the best fixed orders; the results table's 300k-step runs are
+far above them.
 """
 
 import json
