@@ -4,4 +4,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-ghc-gym train --algo cmaes --env ghc_gym/KukaPrioritySwitch-v1 --seed 0 --n-envs 2 --log-folder agents/logs --no-progress
+ghc-gym train --algo cmaes --env ghc_gym/KukaPrioritySwitch-v1 --seed 0 --n-envs 1 --log-folder agents/logs --no-progress
