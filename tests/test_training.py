@@ -259,13 +259,19 @@ def test_config_parsing_is_safe_and_zoo_compatible(tmp_path):
         "gamma": 0.9,
         "net": [64, 64],
     }
+    periods: dict[tuple[str, str], float] = {}
     for algo in ("ppo", "sac", "td3", "dqn"):
         for env_id in ghc_gym.envs.registration.ENV_SPECS:
             hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", env_id)
             assert hp["normalize"] == {"norm_obs": True, "norm_reward": True}
             # every set-up discounts over ~2 s of simulated time, whatever its decision rate
             kw = hp.get("env_kwargs") or {}
-            period = kw.get("control_substeps", 20) * kw.get("timestep", 0.001)
+            key = (env_id, json.dumps(kw, sort_keys=True))
+            if key not in periods:  # the env's own policy period (control_substeps * timestep)
+                env = gym.make(env_id, **kw)
+                periods[key] = env.unwrapped.dt
+                env.close()
+            period = periods[key]
             assert period / (1 - hp["gamma"]) == pytest.approx(2.0, rel=1e-6), (algo, env_id)
             assert isinstance(hp["policy_kwargs"], dict) and hp["n_timesteps"] >= 1e5
 
