@@ -38,7 +38,7 @@ COMMON = [
     ("timestep", NAN, ValueError),
     ("action_mode", ["alpha"], TypeError),
     ("action_mode", "beta", ValueError),
-    ("parametrization", None, TypeError),
+    ("parametrization", ["full"], TypeError),
     ("parametrization", "diagonal", ValueError),
     ("allow_deletion", "yes", TypeError),
     ("allow_deletion", None, TypeError),
@@ -46,10 +46,11 @@ COMMON = [
     ("transition_time", -1.0, ValueError),
     ("transition_time", NAN, ValueError),
     ("transition_time", INF, ValueError),
-    ("max_rate", None, TypeError),
-    ("max_rate", 0.0, ValueError),
-    ("max_rate", INF, ValueError),
-    ("max_rate", 1e6, ValueError),  # more than the whole range per tick
+    ("action", 3, TypeError),
+    ("action", "torques", ValueError),
+    ("action", dict, TypeError),  # a class, but not an ActionLayer
+    ("max_rate", 2.0, TypeError),  # an option of the rate layer only, never ignored
+    ("hierarchies", ["1>2>3"], TypeError),  # an option of the hierarchy layer only
     ("controller_options", [1], TypeError),
     ("controller_options", "regularization=1", TypeError),
     ("controller_options", {"bogus": 1}, ValueError),
@@ -72,6 +73,22 @@ COMMON = [
     ("max_fallback_ticks", None, TypeError),
     ("strict", "no", TypeError),
     ("strict", None, TypeError),
+]
+
+#: Options of the other action layers: (argument, bad value, error type, the layer).
+LAYER_OPTIONS = [
+    ("max_rate", "2", TypeError, "priority_rates"),
+    ("max_rate", 0.0, ValueError, "priority_rates"),
+    ("max_rate", INF, ValueError, "priority_rates"),
+    ("max_rate", 1e6, ValueError, "priority_rates"),  # more than the whole range per tick
+    ("parametrization", "diagonal", ValueError, "priority_rates"),
+    ("hierarchies", "1>2>3", TypeError, "hierarchies"),  # a string, not a list of them
+    ("hierarchies", [], TypeError, "hierarchies"),
+    ("hierarchies", ["1>4>3"], ValueError, "hierarchies"),
+    ("hierarchies", ["1>2"], ValueError, "hierarchies"),  # deletes posture
+    ("hierarchies", [3], TypeError, "hierarchies"),
+    ("transition_time", -1.0, ValueError, "hierarchies"),
+    ("parametrization", "full", TypeError, "hierarchies"),  # not an option of this layer
 ]
 
 HIERARCHY = [
@@ -169,16 +186,20 @@ SPECIFIC = {
 }
 
 CASES = [
-    pytest.param(cls, arg, value, exc, id=f"{cls.__name__}-{arg}={value!r}")
+    pytest.param(cls, arg, value, exc, {}, id=f"{cls.__name__}-{arg}={value!r}")
     for cls in ENVS
     for arg, value, exc in [*COMMON, *SPECIFIC[cls]]
+] + [
+    pytest.param(cls, arg, value, exc, {"action": layer}, id=f"{cls.__name__}-{layer}-{arg}={value!r}")
+    for cls in ENVS
+    for arg, value, exc, layer in LAYER_OPTIONS
 ]
 
 
-@pytest.mark.parametrize("cls, arg, value, exc", CASES)
-def test_bad_constructor_argument_raises_naming_it(cls, arg, value, exc):
+@pytest.mark.parametrize("cls, arg, value, exc, extra", CASES)
+def test_bad_constructor_argument_raises_naming_it(cls, arg, value, exc, extra):
     with pytest.raises(exc) as info:
-        cls(**{arg: value})
+        cls(**{arg: value}, **extra)
     message = str(info.value)
     assert type(info.value) is exc  # not a subclass raised by numpy
     assert arg in message and "must" in message

@@ -222,13 +222,16 @@ def test_scripted_rules_read_the_observation():
     env = gym.make(ENV, obstacle="fixed")
     obs, _ = env.reset(seed=0)
     assert env.unwrapped.scripted_hierarchy(obs) == env.unwrapped.scripted_hierarchy()
-    obs[-2] = 0.1
+    obs[env.unwrapped.observation_layout["obstacle_distance"]] = 0.1
     assert ScriptedPolicy(env).predict(obs)[0].tolist() == env.unwrapped.encode_action("1>2>3").tolist()
     switch = gym.make("ghc_gym/KukaPrioritySwitch-v1").unwrapped
-    assert [switch.scripted_hierarchy(np.r_[w, 0.0, 0.0]) for w in ([1, 0.1, 0.01], [1, 0, 0.1])] == [
-        "1>2>3",
-        "1>3",
-    ]
+
+    def rule(weights):
+        obs = np.zeros(switch.observation_space.shape)
+        obs[switch.observation_layout["reward_weights"]] = weights
+        return switch.scripted_hierarchy(obs)
+
+    assert [rule(w) for w in ([1, 0.1, 0.01], [1, 0, 0.1], [0.01, 1, 0.1])] == ["1>2>3", "1>3", "2>3>1"]
 
 
 def test_profile_policy_rbf_sigmoid():

@@ -39,6 +39,8 @@ class HybridForcePositionTask(Task):
             ``kd_velocity``, ``wrench_in_dynamics``, ``integral_limit``).
     """
 
+    error_unit = "m, N"
+
     def __init__(
         self,
         name: str,
@@ -132,6 +134,8 @@ class DistanceTask(Task):
         kp: [s^-2].
         kd: [s^-1].
     """
+
+    error_unit = "m"
 
     def __init__(
         self, name: str, frame: str, safe_distance: float, kp: float = 100.0, kd: float = 20.0

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -102,6 +102,9 @@ class Task(ABC):
         }
     )
 
+    #: Unit of the task's error (observation tables; "" when mixed or none).
+    error_unit: ClassVar[str] = ""
+
     def __init__(self, name: str, dim: int) -> None:
         if not isinstance(name, str) or not name:
             raise ValueError(f"task name must be a non-empty string, got {name!r}")
@@ -140,6 +143,8 @@ class FramePositionTask(Task):
         kp: stiffness gain [s^-2].
         kd: damping gain [s^-1].
     """
+
+    error_unit = "m"
 
     def __init__(
         self,
@@ -206,6 +211,8 @@ class FrameOrientationTask(Task):
         kd: damping gain [s^-1].
     """
 
+    error_unit = "rad"
+
     def __init__(
         self,
         name: str,
@@ -259,6 +266,8 @@ class PostureTask(Task):
         kp: stiffness gain [s^-2].
         kd: damping gain [s^-1].
     """
+
+    error_unit = "rad"
 
     def __init__(
         self,
@@ -326,6 +335,8 @@ class ForceTask(Task):
         wrench_in_dynamics: whether the controller is given the measured contact wrench.
         integral_limit: bound on ``|ki int(e_f)|`` [N] (anti wind-up).
     """
+
+    error_unit = "N"
 
     def __init__(
         self,

@@ -1,19 +1,37 @@
 """Gymnasium environments on MuJoCo (this layer owns the simulation; it builds no QP)."""
 
+from ghc_gym.envs.action_layers import (
+    ACTION_LAYERS,
+    ActionContext,
+    ActionLayer,
+    HierarchyLayer,
+    PriorityLayer,
+    PriorityRateLayer,
+)
 from ghc_gym.envs.base import GHCEnv
 from ghc_gym.envs.force import KukaForceEnv
 from ghc_gym.envs.lemniscate import KukaLemniscateEnv
+from ghc_gym.envs.observation import ObsEntry, ObservationLayout
 from ghc_gym.envs.obstacle import KukaObstacleEnv
 from ghc_gym.envs.priority_switch import KukaPrioritySwitchEnv
 from ghc_gym.envs.simulation import Simulation
-from ghc_gym.envs.wrappers import HierarchyActions
+from ghc_gym.envs.wrappers import EpisodeLimit, HierarchyActions
 
 __all__ = [
+    "ACTION_LAYERS",
+    "ActionContext",
+    "ActionLayer",
+    "EpisodeLimit",
     "GHCEnv",
     "HierarchyActions",
+    "HierarchyLayer",
     "KukaForceEnv",
     "KukaLemniscateEnv",
     "KukaObstacleEnv",
     "KukaPrioritySwitchEnv",
+    "ObsEntry",
+    "ObservationLayout",
+    "PriorityLayer",
+    "PriorityRateLayer",
     "Simulation",
 ]

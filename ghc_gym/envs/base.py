@@ -1,19 +1,25 @@
-"""The base environment: a KUKA arm in MuJoCo under GHC, whose action is the task priorities.
+"""The base environment: a KUKA arm in MuJoCo under GHC, acting through an action layer.
 
-Data path of one :meth:`GHCEnv.step`: decode the action into a priority matrix ``alpha``; then, at
-every control tick (the simulation step, 1 kHz by default) for ``control_substeps`` ticks: read
-``q, v``, update the task targets, compute the torques with the controller (arrays in, arrays out)
-and step MuJoCo. The controller never sees MuJoCo and this layer never builds a QP.
+An env is built from parts: a scene (:mod:`~ghc_gym.envs.simulation`), its tasks, a reward with
+named terms, an observation layout with named slices (:mod:`~ghc_gym.envs.observation`) and an
+action layer (:mod:`~ghc_gym.envs.action_layers`). Data path of one :meth:`GHCEnv.step`: the
+layer takes the action; then, at every control tick (the simulation step, 1 kHz by default) for
+``control_substeps`` ticks: the layer gives the tick's priorities, the env updates the task
+targets and measurements, the controller turns ``q, v`` and the priorities into torques (arrays
+in, arrays out) and MuJoCo steps; then the observation, the reward's terms, the episode's end and
+``info``. The controller never sees MuJoCo and this layer never builds a QP.
 """
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from ghc_gym.controller import (
@@ -25,14 +31,12 @@ from ghc_gym.controller import (
     available_solvers,
     make_controller,
     parse_hierarchy,
-    validate_alpha,
 )
-from ghc_gym.envs.actions import PARAMETRIZATIONS, PriorityParametrization
-from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureHandling
-from ghc_gym.envs.observation import Observation
-from ghc_gym.envs.priority_state import PriorityState
+from ghc_gym.envs.action_layers import ActionContext, ActionLayer, make_action_layer
+from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor
+from ghc_gym.envs.observation import OBS_BOUND, OBS_TIME_BOUND, ObsEntry, ObservationLayout
 from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
-from ghc_gym.envs.state import EnvState
+from ghc_gym.envs.state import capture_state, restore_state
 from ghc_gym.envs.validation import (
     check_bool,
     check_choice,
@@ -47,7 +51,8 @@ from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
 __all__ = ["ACTION_MODES", "GHCEnv"]
 
-ACTION_MODES = ("alpha", "alpha_rate")
+#: The ``-v1`` names of the priority layers (``action_mode=``), and the layers they select.
+ACTION_MODES = {"alpha": "priorities", "alpha_rate": "priority_rates"}
 
 #: Bounds of the simulation and control period [s] ...
 MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
@@ -62,7 +67,20 @@ def _fmt(values: np.ndarray) -> str:
     return np.array2string(np.asarray(values), precision=3, separator=", ")
 
 
-class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzPickle):
+@dataclass
+class _StepRecord:
+    """What the control ticks of one env step report in ``info``."""
+
+    solve_time: float = 0.0
+    controller_time: float = 0.0
+    fallback_ticks: int = 0
+    active: set[str] = field(default_factory=set)
+    slack_max: float = 0.0
+    status: str = "optimal"
+    tau_ratio: float = 0.0
+
+
+class GHCEnv(gym.Env, EzPickle):
     """Base class of the ghc_gym environments (see the subclasses for tasks and rewards).
 
     Keyword Args:
@@ -78,13 +96,20 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         control_substeps: control ticks per env step (the policy acts every
             ``control_substeps * timestep`` seconds).
         timestep: simulation and control period [s].
-        action_mode: ``"alpha"`` (the action sets the priorities) or ``"alpha_rate"`` (it sets their
-            rate of change, integrated every tick and clipped to [0, 1]).
-        parametrization: ``"pairwise"`` or ``"full"`` (see :mod:`ghc_gym.envs.actions`).
+        action: the action layer (:mod:`ghc_gym.envs.action_layers`): ``"priorities"`` (the action
+            sets the priorities), ``"priority_rates"`` (their rates of change) or
+            ``"hierarchies"`` (a discrete choice among named hierarchies), or an
+            :class:`~ghc_gym.envs.action_layers.ActionLayer` subclass.
+        parametrization: ``"pairwise"`` (default) or ``"full"`` (see :mod:`ghc_gym.envs.actions`);
+            priority and rate layers only.
+        transition_time: duration [s] of the eq. 15 transition from the current priorities to a
+            newly commanded set (default 0: at once); priority and hierarchy layers only.
+        max_rate: the rate [1/s] that an action of +-1 means (default 2); rate layer only.
+        hierarchies: the hierarchy strings the hierarchy layer chooses among (default: every
+            strict order); hierarchy layer only.
+        action_mode: the ``-v1`` name of the priority layers: ``"alpha"`` for
+            ``action="priorities"``, ``"alpha_rate"`` for ``"priority_rates"``.
         allow_deletion: whether the action can delete (deactivate) the deletable tasks.
-        transition_time: in ``"alpha"`` mode, duration [s] of the eq. 15 transition from the current
-            priorities to a newly commanded set; 0 switches at once.
-        max_rate: in ``"alpha_rate"`` mode, the rate [1/s] that an action of +-1 means.
         controller_options: extra keyword arguments of the controller (e.g. ``regularization``).
         report_timing: add ``solve_time`` and ``controller_time`` [s, summed over the step's ticks]
             to ``info``. Off by default because wall times differ between identical runs, and
@@ -98,10 +123,15 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
 
     **Checks.** Every argument and reset option is checked (:mod:`ghc_gym.envs.validation`): a
     value of the wrong kind raises ``TypeError``, a value out of range ``ValueError``, each naming
-    the argument, the value and what is allowed. ``timestep`` lies in [1e-5, 0.01] s (the
-    controller runs at the simulation rate), the policy period ``control_substeps * timestep`` is
-    at most 1 s, and a hierarchy (``initial_hierarchy``, ``options["hierarchy"]``) may not delete
-    a task the action cannot delete (posture never is).
+    the argument, the value and what is allowed; an option the chosen action layer does not take
+    raises ``TypeError``. ``timestep`` lies in [1e-5, 0.01] s (the controller runs at the
+    simulation rate), the policy period ``control_substeps * timestep`` is at most 1 s, and a
+    hierarchy (``initial_hierarchy``, ``options["hierarchy"]``) may not delete a task the action
+    cannot delete (posture never is).
+
+    **Observation.** Named slices (:attr:`observation_layout`; each env's docstring has the
+    table): ``q``, ``v``, one ``error_<task>`` per task, the action layer's entries (``alpha``,
+    the priority matrix), the env's own entries, and ``time`` (since the reset [s]).
 
     **Failures and the penalty.** An episode ends before its time limit on a failure, truncated
     (``truncated=True``): more than ``max_fallback_ticks`` consecutive QP failures, an unstable
@@ -109,8 +139,9 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     tick: MuJoCo then resets its data inside ``mj_step``; the state before that tick is put back
     and returned) or a non-finite state; and terminated (``terminated=True``) on an unsafe joint
     state or an env's own condition. Either way ``info["termination_reason"]`` says why and the
-    step's reward is :attr:`failure_penalty`, the lowest reward of one step times the registered
-    episode limit: ending early never pays more than carrying on to the limit.
+    step's reward is :attr:`failure_penalty`, the lowest reward of one step times the episode's
+    step limit (:attr:`episode_limit`: the limit of the ``gymnasium.make`` time limit in force,
+    ``max_episode_steps`` included): ending early never pays more than carrying on to the limit.
 
     **Versions.** ``-v1`` (current): the observation ends with the time since the reset [s]; an
     episode that ends before its limit pays :attr:`failure_penalty`; failures (QP failures beyond
@@ -122,11 +153,20 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     **State.** :meth:`get_state` and :meth:`set_state` save and restore everything the next steps
     depend on (bit-identical continuation); ``reset(options={"qpos": ..., "qvel": ...})`` chooses
     the start state (checked for shape, finiteness and joint limits; the velocity may exceed its
-    bound). Pickling an env re-runs its constructor (EzPickle): the copy is a new env, not a saved
-    state; use ``set_state`` on it to carry a state over.
+    bound). Pickling an env re-runs its constructor with the arguments it was built with
+    (EzPickle): the copy is a new env, not a saved state; use ``set_state`` on it to carry a
+    state over.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    #: Step limit of the env's registered ids (registration reads it) and of direct construction.
+    default_episode_steps: ClassVar[int] = 1000
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> GHCEnv:
+        # Every constructor argument, recorded once for pickling (EzPickle re-runs the constructor).
+        env = super().__new__(cls)
+        env._ezpickle_args, env._ezpickle_kwargs = args, dict(kwargs)
+        return env
 
     def __init__(
         self,
@@ -137,11 +177,13 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         solver: str | None = None,
         control_substeps: int = 20,
         timestep: float = 0.001,
-        action_mode: str = "alpha",
-        parametrization: str = "pairwise",
+        action: str | type[ActionLayer] = "priorities",
+        parametrization: str | None = None,
+        transition_time: float | None = None,
+        max_rate: float | None = None,
+        hierarchies: Sequence[str] | None = None,
+        action_mode: str | None = None,
         allow_deletion: bool = True,
-        transition_time: float = 0.0,
-        max_rate: float = 2.0,
         controller_options: dict[str, Any] | None = None,
         report_timing: bool = False,
         render_mode: str | None = None,
@@ -161,35 +203,35 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         timestep = check_real("timestep", timestep, low=MIN_TIMESTEP, high=MAX_TIMESTEP, unit="s")
         substeps_max = int(MAX_POLICY_PERIOD / timestep + 1e-9)
         control_substeps = check_int("control_substeps", control_substeps, low=1, high=substeps_max)
-        check_choice("action_mode", action_mode, ACTION_MODES)
-        check_choice("parametrization", parametrization, PARAMETRIZATIONS)
+        if action_mode is not None:
+            check_choice("action_mode", action_mode, tuple(ACTION_MODES))
+            if action != "priorities" and action != ACTION_MODES[action_mode]:
+                raise ValueError(f"action_mode={action_mode!r} contradicts action={action!r}; give one")
+            action = ACTION_MODES[action_mode]
         check_bool("allow_deletion", allow_deletion)
-        max_rate = check_real("max_rate", max_rate, low=0.0, low_open=True, high=1.0 / timestep, unit="1/s")
         options = check_controller_options(controller, controller_options)
         check_bool("report_timing", report_timing)
         check_choice("render_mode", render_mode, self.metadata["render_modes"], allow_none=True)
-        width = check_int("width", width, low=1, high=MAX_FRAME_SIZE)
-        height = check_int("height", height, low=1, high=MAX_FRAME_SIZE)
-        self.max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
+        self.width = check_int("width", width, low=1, high=MAX_FRAME_SIZE)
+        self.height = check_int("height", height, low=1, high=MAX_FRAME_SIZE)
+        max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
         self.strict = check_bool("strict", strict)
         self.robot = get_robot(robot)
         self.preset = preset
         self.control_substeps = control_substeps
-        self.action_mode = action_mode
-        self._transition_time = check_real("transition_time", transition_time, low=0.0, unit="s")
-        self.max_rate = max_rate
         self.render_mode = render_mode
         self.report_timing = bool(report_timing)
         self.last_timing: dict[str, float] = {"solve_time": 0.0, "controller_time": 0.0}
-        self.width, self.height = width, height
+        self._episode_limit: int | None = None
 
+        # The scene and its tasks.
         self.sim = Simulation(self.robot, preset, scene=self._scene_builder(), timestep=timestep)
         visual = self.sim.model.vis.global_  # the offscreen buffer must hold the requested frame
-        visual.offwidth, visual.offheight = max(visual.offwidth, width), max(visual.offheight, height)
+        visual.offwidth, visual.offheight = max(visual.offwidth, self.width), max(visual.offheight, self.height)
         self.tasks: list[Task] = self._make_tasks()
         self.task_names: tuple[str, ...] = tuple(t.name for t in self.tasks)
-        deletable = [allow_deletion and name in self._deletable_tasks() for name in self.task_names]
-        self.parametrization = PriorityParametrization(self.task_names, parametrization, deletable)
+        self._deletable = tuple(allow_deletion and name in self._deletable_tasks() for name in self.task_names)
+        # The controller.
         frames = tuple(dict.fromkeys(self._tracked_frames()))
         self.controller: Controller = make_controller(
             controller,
@@ -202,47 +244,33 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         )
         self.dt = self.sim.dt * self.control_substeps
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.failures = FailureMonitor(
+            self.sim, lambda q, v: self.controller.model.compute(q, v).mass_matrix, max_fallback_ticks
+        )
+        # The action layer.
+        given = dict(
+            parametrization=parametrization,
+            transition_time=transition_time,
+            max_rate=max_rate,
+            hierarchies=hierarchies,
+        )
+        context = ActionContext(
+            self.task_names, self._deletable, self.sim.dt, self.dt, self.robot.n_joints, self.sim.limits.tau_max
+        )
+        self.action_layer: ActionLayer = make_action_layer(
+            action, context, **{k: v for k, v in given.items() if v is not None}
+        )
+        self.action_space = self.action_layer.action_space
+        # The observation.
+        self.observation_layout = ObservationLayout(self._base_entries())
+        self.observation_space = gym.spaces.Box(*self.observation_layout.bounds(), dtype=np.float64)
 
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.parametrization.size,), dtype=np.float32)
         self._episode = 0
         self._errors_key: tuple[int, float] | None = None
         self._refreshed_key: tuple[int, float] | None = None
         self._errors: list[np.ndarray] = []
-        low, high = self._observation_bounds()
-        self.observation_space = spaces.Box(low, high, dtype=np.float64)
-        self._alpha = np.zeros((len(self.tasks),) * 2)
-        self._alpha_from = self._alpha.copy()
-        self._alpha_to = self._alpha.copy()
-        self._params = np.zeros(self.parametrization.size)
-        self._transition_start = 0.0
-        #: ``(alpha_from, alpha_to, t1, alpha)`` once a transition has ended (see _advance_alpha).
-        self._settled: tuple | None = None
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
-        self._fallback_run = 0  # consecutive control ticks on the safe torque
-        self._pre_step = (np.empty(self.sim.model.nq), np.empty(self.sim.model.nv))
         self._viewer = None
-        EzPickle.__init__(
-            self,
-            robot=robot,
-            preset=preset,
-            controller=controller,
-            solver=solver,
-            control_substeps=control_substeps,
-            timestep=timestep,
-            action_mode=action_mode,
-            parametrization=parametrization,
-            allow_deletion=allow_deletion,
-            transition_time=transition_time,
-            max_rate=max_rate,
-            controller_options=controller_options,
-            report_timing=report_timing,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-            max_fallback_ticks=max_fallback_ticks,
-            strict=strict,
-            **self._pickle_kwargs(),
-        )
 
     # ------------------------------------------------------------------ subclass hooks
     def _scene_builder(self) -> SceneBuilder | None:
@@ -267,54 +295,6 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     ) -> tuple[np.ndarray, np.ndarray]:
         """Draw targets and return the initial ``(q, alpha)``."""
 
-    def _reset_hierarchy(
-        self, options: dict[str, Any], default: str, known: tuple[str, ...] = ()
-    ) -> np.ndarray:
-        """The priorities at reset: ``options["hierarchy"]`` or ``default``.
-
-        Every other key of ``options`` must have been consumed (popped) by the caller already;
-        ``known`` names them for the error message.
-
-        Raises:
-            ValueError: unknown reset options remain, or the hierarchy is invalid.
-        """
-        if options:
-            unknown = sorted(k for k in options if k != "hierarchy")
-            if unknown:
-                names = ", ".join((*known, "hierarchy", "qpos", "qvel"))
-                raise ValueError(f"unknown reset options {unknown}; known: {names}")
-        if "hierarchy" in options:
-            return self._check_hierarchy("options['hierarchy']", options.pop("hierarchy"))
-        return self._check_hierarchy("initial_hierarchy", default)
-
-    def _check_hierarchy(self, name: str, value: Any) -> np.ndarray:
-        """The priority matrix of a hierarchy string, which must keep every non-deletable task.
-
-        Raises:
-            TypeError: ``value`` is not a string.
-            ValueError: bad syntax, or it deletes a task that the action cannot delete (posture
-                never; with ``allow_deletion=False`` none).
-        """
-        check_string(name, value, "a hierarchy string such as '1>2>3'")
-        try:
-            alpha = parse_hierarchy(value, len(self.tasks))
-        except ValueError as exc:
-            raise ValueError(
-                f"{name} must be a hierarchy of tasks 1..{len(self.tasks)}, got {value!r}: {exc}"
-            ) from None
-        deleted = [
-            self.task_names[k]
-            for k in range(len(self.tasks))
-            if alpha[k, k] > 0.0 and not self.parametrization.deletable[k]
-        ]
-        if deleted:
-            deletable = [self.task_names[k] for k in self.parametrization.deletable_tasks]
-            raise ValueError(
-                f"{name} must name every task that cannot be deleted (posture never is; deletable "
-                f"here: {deletable}), got {value!r}, which deletes {deleted}"
-            )
-        return alpha
-
     def _after_reset(self) -> None:
         """Set what depends on the start state (called after the simulation is reset)."""
 
@@ -329,6 +309,9 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     def _set_extra_state(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`_extra_state` returned."""
 
+    def _start_step(self) -> None:
+        """Reset the per-step accumulators (called before a step's first tick)."""
+
     def _before_tick(self) -> None:
         """Update time-varying targets and measurements before a control tick."""
 
@@ -339,13 +322,17 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
     def _after_tick(self) -> None:
         """Accumulate per-tick quantities after a simulation step."""
 
-    def _extra_observation(self) -> np.ndarray:
-        """Env-specific observation entries (targets, phase, forces, obstacle)."""
-        return np.zeros(0)
+    def _observation_entries(self) -> list[ObsEntry]:
+        """The env's own observation entries (targets, phase, forces, obstacle)."""
+        return []
+
+    def _observation_values(self) -> list[np.ndarray]:
+        """The values of :meth:`_observation_entries`, in order."""
+        return []
 
     @abstractmethod
     def _reward(self) -> tuple[float, dict[str, float]]:
-        """Reward of the last env step and its terms."""
+        """Reward of the last env step and its named terms (reads the state, changes nothing)."""
 
     def _extra_info(self) -> dict[str, Any]:
         """Env-specific ``info`` entries of a step."""
@@ -355,31 +342,90 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         """Whether the episode ends (beyond the common unsafe-state check), and why."""
         return False, ""
 
-    def _pickle_kwargs(self) -> dict[str, Any]:
-        """The subclass's own constructor arguments (for EzPickle)."""
-        return {}
+    def _render_markers(self) -> list[Marker]:
+        """Targets and paths drawn into rendered frames (default: none)."""
+        return []
 
     # ------------------------------------------------------------------ public API
     @property
     def alpha(self) -> np.ndarray:
         """The current priority matrix ``(nt, nt)`` (a copy)."""
-        return self._alpha.copy()
+        return self.action_layer.alpha.copy()
 
     @property
     def time(self) -> float:
         """Simulated time since the reset [s]."""
         return self.sim.time
 
-    def encode_action(self, alpha: np.ndarray | str) -> np.ndarray:
-        """Action (``"alpha"`` mode) that commands the priority matrix ``alpha``.
+    @property
+    def action_mode(self) -> str:
+        """The ``-v1`` name of the action layer (``"alpha"``, ``"alpha_rate"``), else its name."""
+        names = {layer: mode for mode, layer in ACTION_MODES.items()}
+        return names.get(self.action_layer.name, self.action_layer.name)
 
-        Args:
-            alpha: ``(nt, nt)`` matrix, or a hierarchy string such as ``"1>2>3"``.
+    @property
+    def parametrization(self):
+        """The priority parametrization of a priority or rate layer."""
+        try:
+            return self.action_layer.parametrization
+        except AttributeError:
+            raise AttributeError(f"action={self.action_layer.name!r} has no priority parametrization") from None
+
+    @property
+    def transition_time(self) -> float:
+        """Duration [s] of the eq. 15 transition to a new command (priority and hierarchy layers)."""
+        try:
+            return self.action_layer.transition_time
+        except AttributeError:
+            raise AttributeError(f"action={self.action_layer.name!r} has no transition_time") from None
+
+    @transition_time.setter
+    def transition_time(self, value: float) -> None:
+        if not hasattr(self.action_layer, "transition_time"):
+            raise AttributeError(f"action={self.action_layer.name!r} has no transition_time")
+        self.action_layer.transition_time = value
+
+    @property
+    def max_rate(self) -> float:
+        """The rate [1/s] an action of +-1 means (rate layer)."""
+        try:
+            return self.action_layer.max_rate
+        except AttributeError:
+            raise AttributeError(f"action={self.action_layer.name!r} has no max_rate") from None
+
+    @property
+    def episode_limit(self) -> int:
+        """The episode's step limit: the time limit ``gymnasium.make`` applied, else the default."""
+        return self._episode_limit or self.default_episode_steps
+
+    def set_episode_limit(self, steps: int | None) -> None:
+        """Tell the env the step limit its time-limit wrapper applies (None: the default)."""
+        self._episode_limit = None if steps is None else check_int("steps", steps, low=1)
+
+    @property
+    def failure_penalty(self) -> float:
+        """Reward of the last step of an episode that ends before its time limit.
+
+        The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
+        episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        if isinstance(alpha, str):
-            alpha = parse_hierarchy(alpha, len(self.tasks))
-        params = self.parametrization.encode(alpha)
-        return (2.0 * params - 1.0).astype(np.float32)
+        return self._worst_step_reward() * self.episode_limit
+
+    def encode_action(self, alpha: np.ndarray | str) -> Any:
+        """The action that commands the hierarchy ``alpha`` (a string such as ``"1>2>3"`` or a matrix).
+
+        Raises:
+            ValueError: the action layer cannot command it.
+        """
+        return self.action_layer.encode(alpha)
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything the next steps depend on (see :func:`~ghc_gym.envs.state.capture_state`)."""
+        return capture_state(self)
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state from :meth:`get_state` (see :func:`~ghc_gym.envs.state.restore_state`)."""
+        restore_state(self, state)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset the episode (see :class:`gymnasium.Env`).
@@ -392,31 +438,13 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
             check_int("seed", seed, low=0)
         options = check_mapping("options", options)
         super().reset(seed=seed)
-        n = self.robot.n_joints
-        q_start = v_start = None
-        if options.get("qpos") is not None:
-            lim = self.sim.limits
-            q_start = check_vector("options['qpos']", options.pop("qpos"), n, unit="rad")
-            outside = np.flatnonzero((q_start < lim.q_min) | (q_start > lim.q_max))
-            if outside.size:
-                raise ValueError(
-                    "options['qpos'] must lie within the joint limits "
-                    f"[{_fmt(lim.q_min)}, {_fmt(lim.q_max)}] rad; "
-                    f"joints {[int(j) + 1 for j in outside]} are outside: {_fmt(q_start)}"
-                )
-        if options.get("qvel") is not None:
-            v_start = check_vector("options['qvel']", options.pop("qvel"), n, unit="rad/s")
-        options.pop("qpos", None), options.pop("qvel", None)
+        q_start, v_start = self._start_state(options)
         self.controller.reset()
         q0, alpha0 = self._reset_episode(self.np_random, options)
         self.sim.reset(q0 if q_start is None else q_start, v_start)
         self._after_reset()
-        self._alpha = validate_alpha(alpha0, len(self.tasks))
-        self._alpha_from = self._alpha.copy()
-        self._alpha_to = self._alpha.copy()
-        self._transition_start = 0.0
-        self._params = self._params_of(self._alpha)
-        self._fallback_run = 0
+        self.action_layer.reset(alpha0)
+        self.failures.fallback_run = 0
         self._episode += 1  # the task targets changed: cached task errors are stale
         self._refresh()
         obs = self._observation()
@@ -425,68 +453,21 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
             self.render()
         return obs, info
 
-    def step(self, action: np.ndarray):
-        """Apply the priorities for ``control_substeps`` control ticks (see the module docstring)."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or infinite values: {action!r}")
-        clipped = bool(np.any(np.abs(a) > 1.0))
-        a = np.clip(a, -1.0, 1.0)
-        if self.action_mode == "alpha":
-            self._command_alpha(self.parametrization.decode(0.5 * (a + 1.0)))
-            rate = None
-        else:
-            rate = a * self.max_rate
-        solve_time = controller_time = 0.0
-        fallback_ticks = 0
-        active: set[str] = set()
-        slack_max = 0.0
-        status = "optimal"
-        tau_ratio = 0.0
+    def step(self, action: Any):
+        """Apply the action for ``control_substeps`` control ticks (see the module docstring)."""
+        layer = self.action_layer
+        clipped = layer.command(action, self.sim.data.time)
+        self._start_step()
+        record = _StepRecord()
         failure = ""
         for _ in range(self.control_substeps):
-            self._advance_alpha(rate)
+            alpha = layer.priorities(self.sim.data.time) if layer.drives_controller else None
             self._refresh()
-            contact = self._contact()
-            try:
-                out = self.controller.compute(
-                    self.sim.q,
-                    self.sim.v,
-                    self._alpha,
-                    *(contact if contact is not None else (None, None)),
-                )
-                tau = out.tau
-                d = out.diagnostics
-                if d.status != "optimal" and not status.startswith("failed"):
-                    status = d.status
-                solve_time += d.solve_time
-                controller_time += d.compute_time
-                active.update(d.active_limits)
-                slack_max = max(slack_max, *d.slack.tolist())
-                self._fallback_run = 0
-            except QPSolveError as exc:
-                if self.strict:
-                    raise QPSolveError(
-                        f"{exc} (at t = {self.time:.6g} s; strict=True raises at the first QP failure)",
-                        exc.problem,
-                        exc.solution,
-                        exc.solver,
-                        exc.level,
-                    ) from exc
-                status = f"failed: {exc}"
-                self._fallback_run += 1
-                if self._fallback_run > self.max_fallback_ticks:
-                    failure = (
-                        f"QP failed on {self._fallback_run} consecutive control ticks "
-                        f"(max_fallback_ticks={self.max_fallback_ticks})"
-                    )
-                    break
-                tau = self._safe_torque()
-                fallback_ticks += 1
-            tau_ratio = max(tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
-            failure = self._checked_step(tau)
+            tau, failure = self._tick_torque(alpha, record)
+            if failure:
+                break
+            record.tau_ratio = max(record.tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
+            failure = self.failures.checked_step(tau)
             if failure:
                 break
             self._after_tick()
@@ -494,45 +475,30 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()
         obs = self._observation()
-        if failure:
-            terminated, reason = False, failure
-        else:
-            reward, terms = self._reward()
-            terminated, reason = self._unsafe()
-            if reason == "non-finite state":  # a failure, not a state of the task
-                terminated, failure = False, reason
-            elif not terminated:
-                terminated, reason = self._terminate()
-        if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
-            reward = self.failure_penalty
-            terms = {"failure": reward}
+        reward, terms, terminated, reason = self._outcome(failure)
         info = {
             "task_errors": self._named_errors(),
             "tau": self.sim.data.ctrl[self.sim._act].copy(),
             "alpha": self.alpha,
-            "solver_status": status,
-            "active_limits": tuple(sorted(active)),
-            "slack_max": slack_max,
-            "max_torque_ratio": tau_ratio,
+            "solver_status": record.status,
+            "active_limits": tuple(sorted(record.active)),
+            "slack_max": record.slack_max,
+            "max_torque_ratio": record.tau_ratio,
             "reward_terms": terms,
-            "fallback": fallback_ticks > 0,
-            "fallback_ticks": fallback_ticks,
+            "fallback": record.fallback_ticks > 0,
+            "fallback_ticks": record.fallback_ticks,
             "action_clipped": clipped,
             "time": self.time,
+            **self._extra_info(),
         }
-        info.update(self._extra_info())
-        self.last_timing = {"solve_time": solve_time, "controller_time": controller_time}
+        self.last_timing = {"solve_time": record.solve_time, "controller_time": record.controller_time}
         if self.report_timing:
             info.update(self.last_timing)
         if reason:
             info["termination_reason"] = reason
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), terminated, bool(failure), info
-
-    def _render_markers(self) -> list[Marker]:
-        """Targets and paths drawn into rendered frames (default: none)."""
-        return []
+        return obs, float(reward), terminated, bool(failure) or (bool(reason) and not terminated), info
 
     def render(self):
         """``"rgb_array"``: an ``(height, width, 3)`` uint8 frame; ``"human"``: a viewer window.
@@ -557,7 +523,164 @@ class GHCEnv(PriorityState, FailureHandling, Observation, EnvState, gym.Env, EzP
             self._viewer.close()
             self._viewer = None
 
-    # ------------------------------------------------------------------ internals
+    # ------------------------------------------------------------------ the tick
+    def _tick_torque(self, alpha: np.ndarray | None, record: _StepRecord) -> tuple[np.ndarray, str]:
+        """The torque of one control tick, and why the episode ends ("" if it goes on)."""
+        if alpha is None:  # a layer that commands torques itself
+            return self.action_layer.torque(self.sim.q, self.sim.v, self.sim.bias), ""
+        contact = self._contact()
+        try:
+            out = self.controller.compute(
+                self.sim.q, self.sim.v, alpha, *(contact if contact is not None else (None, None))
+            )
+        except QPSolveError as exc:
+            if self.strict:
+                raise QPSolveError(
+                    f"{exc} (at t = {self.time:.6g} s; strict=True raises at the first QP failure)",
+                    exc.problem,
+                    exc.solution,
+                    exc.solver,
+                    exc.level,
+                ) from exc
+            record.status = f"failed: {exc}"
+            failure = self.failures.qp_failed()
+            if failure:
+                return self.sim.data.ctrl[self.sim._act], failure
+            record.fallback_ticks += 1
+            return self.failures.safe_torque(), ""
+        d = out.diagnostics
+        if d.status != "optimal" and not record.status.startswith("failed"):
+            record.status = d.status
+        record.solve_time += d.solve_time
+        record.controller_time += d.compute_time
+        record.active.update(d.active_limits)
+        record.slack_max = max(record.slack_max, *d.slack.tolist())
+        self.failures.fallback_run = 0
+        return out.tau, ""
+
+    def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, str]:
+        """``(reward, terms, terminated, reason)`` of a step; an early end pays the penalty."""
+        if failure:
+            terminated, reason = False, failure
+            reward, terms = 0.0, {}
+        else:
+            reward, terms = self._reward()
+            terminated, reason = self.failures.unsafe()
+            if reason == "non-finite state":  # a failure, not a state of the task
+                terminated = False
+            elif not terminated:
+                terminated, reason = self._terminate()
+        if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
+            reward = self.failure_penalty
+            terms = {"failure": reward}
+        return reward, terms, terminated, reason
+
+    # ------------------------------------------------------------------ hierarchies at reset
+    def _reset_hierarchy(
+        self, options: dict[str, Any], default: str, known: tuple[str, ...] = ()
+    ) -> np.ndarray:
+        """The priorities at reset: ``options["hierarchy"]`` or ``default``.
+
+        Every other key of ``options`` must have been consumed (popped) by the caller already;
+        ``known`` names them for the error message.
+
+        Raises:
+            ValueError: unknown reset options remain, or the hierarchy is invalid.
+        """
+        unknown = sorted(k for k in options if k != "hierarchy")
+        if unknown:
+            names = ", ".join((*known, "hierarchy", "qpos", "qvel"))
+            raise ValueError(f"unknown reset options {unknown}; known: {names}")
+        if "hierarchy" in options:
+            return self._check_hierarchy("options['hierarchy']", options.pop("hierarchy"))
+        return self._check_hierarchy("initial_hierarchy", default)
+
+    def _check_hierarchy(self, name: str, value: Any) -> np.ndarray:
+        """The priority matrix of a hierarchy string, which must keep every non-deletable task.
+
+        Raises:
+            TypeError: ``value`` is not a string.
+            ValueError: bad syntax, or it deletes a task that the action cannot delete (posture
+                never; with ``allow_deletion=False`` none).
+        """
+        check_string(name, value, "a hierarchy string such as '1>2>3'")
+        nt = len(self.tasks)
+        try:
+            alpha = parse_hierarchy(value, nt)
+        except ValueError as exc:
+            raise ValueError(f"{name} must be a hierarchy of tasks 1..{nt}, got {value!r}: {exc}") from None
+        deleted = [self.task_names[k] for k in range(nt) if alpha[k, k] > 0.0 and not self._deletable[k]]
+        if deleted:
+            deletable = [self.task_names[k] for k in range(nt) if self._deletable[k]]
+            raise ValueError(
+                f"{name} must name every task that cannot be deleted (posture never is; deletable "
+                f"here: {deletable}), got {value!r}, which deletes {deleted}"
+            )
+        return alpha
+
+    def _start_state(self, options: dict[str, Any]) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``options["qpos"]`` and ``options["qvel"]`` (popped), checked; None where not given."""
+        n = self.robot.n_joints
+        q_start = v_start = None
+        if options.get("qpos") is not None:
+            lim = self.sim.limits
+            q_start = check_vector("options['qpos']", options["qpos"], n, unit="rad")
+            outside = np.flatnonzero((q_start < lim.q_min) | (q_start > lim.q_max))
+            if outside.size:
+                raise ValueError(
+                    "options['qpos'] must lie within the joint limits "
+                    f"[{_fmt(lim.q_min)}, {_fmt(lim.q_max)}] rad; "
+                    f"joints {[int(j) + 1 for j in outside]} are outside: {_fmt(q_start)}"
+                )
+        if options.get("qvel") is not None:
+            v_start = check_vector("options['qvel']", options["qvel"], n, unit="rad/s")
+        options.pop("qpos", None), options.pop("qvel", None)
+        return q_start, v_start
+
+    # ------------------------------------------------------------------ observation and errors
+    def _base_entries(self) -> list[ObsEntry]:
+        """Every observation entry, in order (see the class docstring)."""
+        n = self.robot.n_joints
+        return [
+            ObsEntry("q", n, -2 * np.pi, 2 * np.pi, "joint positions", "rad"),
+            ObsEntry("v", n, -100.0, 100.0, "joint velocities", "rad/s"),
+            *(
+                ObsEntry(f"error_{t.name}", t.dim, -OBS_BOUND, OBS_BOUND, f"error of task ``{t.name}``", t.error_unit)
+                for t in self.tasks
+            ),
+            *self.action_layer.observation_entries(),
+            *self._observation_entries(),
+            ObsEntry("time", 1, 0.0, OBS_TIME_BOUND, "time since the reset", "s"),
+        ]
+
+    def _observation(self) -> np.ndarray:
+        return np.concatenate(
+            [
+                self.sim.q,
+                self.sim.v,
+                *self._task_errors(),
+                *self.action_layer.observation_values(),
+                *self._observation_values(),
+                [self.sim.time],
+            ]
+        )
+
+    def _task_errors(self) -> list[np.ndarray]:
+        """Error vector of each task at the current state (computed once per state).
+
+        The observation, the reward and ``info`` all need them after a step: the dynamics are
+        evaluated once, and again only after the simulation has moved (or been reset).
+        """
+        key = (self._episode, self.sim.data.time)
+        if self._errors_key != key:
+            state = self.controller.model.compute(self.sim.q, self.sim.v)
+            # dt = 0: integrating tasks (force) do not advance their integrators here.
+            self._errors = [t.terms(state, 0.0).error for t in self.tasks]
+            self._errors_key = key
+        return self._errors
+
+    def _named_errors(self) -> dict[str, float]:
+        return {t.name: math.sqrt(float(e.dot(e))) for t, e in zip(self.tasks, self._task_errors(), strict=True)}
 
     def _refresh(self) -> None:
         """Run :meth:`_before_tick` once per simulated state.

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from ghc_gym.envs.simulation import Simulation
 
 __all__ = [
     "MAX_FALLBACK_TICKS",
@@ -13,7 +18,7 @@ __all__ = [
     "UNSAFE_POSITION_MARGIN",
     "UNSAFE_VELOCITY_FACTOR",
     "UNSTABLE_WARNINGS",
-    "FailureHandling",
+    "FailureMonitor",
 ]
 
 #: Joint damping of the safe torque applied when a QP fails, as a multiple of diag(M) [1/s].
@@ -34,37 +39,42 @@ UNSTABLE_WARNINGS = (
 _UNSTABLE_SLICE = slice(int(UNSTABLE_WARNINGS[0]), int(UNSTABLE_WARNINGS[-1]) + 1)
 
 
-class FailureHandling:
-    """The failure rules of :class:`~ghc_gym.envs.base.GHCEnv` (a mixin; see its docstring)."""
+class FailureMonitor:
+    """The failure rules of an env (see :class:`~ghc_gym.envs.base.GHCEnv`): safe torque, checked steps.
 
-    def _safe_torque(self) -> np.ndarray:
+    Args:
+        sim: the env's simulation.
+        mass_matrix: function of ``(q, v)`` returning the controller model's mass matrix.
+        max_fallback_ticks: consecutive QP failures tolerated before the episode ends.
+    """
+
+    def __init__(self, sim: Simulation, mass_matrix: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                 max_fallback_ticks: int) -> None:
+        self.sim = sim
+        self._mass_matrix = mass_matrix
+        self.max_fallback_ticks = max_fallback_ticks
+        #: Consecutive control ticks on the safe torque.
+        self.fallback_run = 0
+        self._pre_step = (np.empty(sim.model.nq), np.empty(sim.model.nv))
+
+    def safe_torque(self) -> np.ndarray:
         """Gravity and Coriolis compensation with joint damping, saturated (QP failure fallback)."""
-        diag_m = np.diag(self.controller.model.compute(self.sim.q, self.sim.v).mass_matrix)
+        diag_m = np.diag(self._mass_matrix(self.sim.q, self.sim.v))
         tau = self.sim.bias - SAFE_DAMPING * diag_m * self.sim.v
         tau = np.nan_to_num(tau, nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(tau, -self.sim.limits.tau_max, self.sim.limits.tau_max)
 
-    @property
-    def failure_penalty(self) -> float:
-        """Reward of the last step of an episode that ends before its time limit.
+    def qp_failed(self) -> str:
+        """Count a failed QP; return why the episode ends ("" while the fallback is tolerated)."""
+        self.fallback_run += 1
+        if self.fallback_run > self.max_fallback_ticks:
+            return (
+                f"QP failed on {self.fallback_run} consecutive control ticks "
+                f"(max_fallback_ticks={self.max_fallback_ticks})"
+            )
+        return ""
 
-        The lowest reward a step can pay times the registered episode limit (``max_episode_steps``
-        of :data:`~ghc_gym.envs.registration.ENV_SPECS`): a failed or terminated episode never
-        returns more than one that runs to that limit, so ending early cannot pay.
-        """
-        return self._worst_step_reward() * self._episode_limit()
-
-    def _episode_limit(self) -> int:
-        """The registered step limit of this class (or of the registered class it derives from)."""
-        from ghc_gym.envs.registration import ENV_SPECS
-
-        for cls in type(self).__mro__:
-            for entry_point, steps in ENV_SPECS.values():
-                if entry_point == f"{cls.__module__}:{cls.__name__}":
-                    return steps
-        return 1
-
-    def _checked_step(self, tau: np.ndarray) -> str:
+    def checked_step(self, tau: np.ndarray) -> str:
         """Step MuJoCo once; on an unstable simulation restore the state before it and say why.
 
         MuJoCo resets its data inside ``mj_step`` when accelerations, velocities or positions blow
@@ -94,7 +104,7 @@ class FailureHandling:
             self.sim.forward()  # MuJoCo's warning counters keep the record
         return failure
 
-    def _unsafe(self) -> tuple[bool, str]:
+    def unsafe(self) -> tuple[bool, str]:
         q, v = self.sim.q, self.sim.v
         lim = self.sim.limits
         # One reduction per check (this runs every tick); numpy's max propagates NaN.

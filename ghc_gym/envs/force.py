@@ -10,6 +10,7 @@ import numpy as np
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import HybridForcePositionTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
 from ghc_gym.robots import PRESETS, ROBOTS, get_robot
@@ -93,6 +94,8 @@ class KukaForceEnv(GHCEnv):
     **Version history.** v0: first release.
     """
 
+    default_episode_steps = 500
+
     def __init__(
         self,
         *,
@@ -136,18 +139,8 @@ class KukaForceEnv(GHCEnv):
         check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '2>1>3'")
         self.initial_hierarchy = initial_hierarchy
         self.measured_force = 0.0
-        self._own_kwargs = dict(
-            desired_force=desired_force,
-            contact_threshold=contact_threshold,
-            reward_weights=tuple(reward_weights),
-            target=tuple(target),
-            initial_hierarchy=initial_hierarchy,
-        )
         super().__init__(**kwargs)
         self._check_hierarchy("initial_hierarchy", initial_hierarchy)
-
-    def _pickle_kwargs(self) -> dict[str, Any]:
-        return self._own_kwargs
 
     def _worst_step_reward(self) -> float:
         return -10.0 * float(self.reward_weights.sum())
@@ -217,7 +210,7 @@ class KukaForceEnv(GHCEnv):
                 reads the simulator's time.
             switch_time: time [s] of the switch.
         """
-        t = self.time if observation is None else float(np.asarray(observation)[-1])
+        t = self.time if observation is None else float(self.observation_layout.read(observation, "time")[0])
         return "2>1>3" if t < switch_time else "1>2>3"
 
     def _extra_info(self) -> dict[str, Any]:
@@ -229,10 +222,17 @@ class KukaForceEnv(GHCEnv):
             Marker(self._elbow_task.target, 0.025, (0.1, 0.7, 0.2, 1.0)),
         ]
 
-    def _extra_observation(self) -> np.ndarray:
-        return np.array(
-            [*self._ee_task.target, self.desired_force, self.measured_force, float(self._ee_task.in_contact)]
-        )
+    def _observation_entries(self) -> list[ObsEntry]:
+        return [
+            ObsEntry("table_target", 3, -OBS_BOUND, OBS_BOUND, "end-effector target on the table", "m"),
+            ObsEntry("desired_force", 1, -OBS_BOUND, OBS_BOUND, "desired contact force", "N"),
+            ObsEntry("contact_force", 1, -OBS_BOUND, OBS_BOUND, "measured contact force", "N"),
+            ObsEntry("in_contact", 1, -OBS_BOUND, OBS_BOUND, "1 while the force row is active, else 0", ""),
+        ]
+
+    def _observation_values(self) -> list[np.ndarray]:
+        task = self._ee_task
+        return [task.target, np.array([self.desired_force, self.measured_force, float(task.in_contact)])]
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         errors = self._task_errors()

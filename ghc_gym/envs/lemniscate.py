@@ -91,16 +91,12 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
         self.center = check_vector("center", center, 3, unit="m")
         self.size = check_real("size", size, low=0.0, low_open=True, high=MAX_SIZE, unit="m")
         self.period = check_real("period", period, low=0.0, low_open=True, unit="s")
-        self._lemniscate_kwargs = dict(center=tuple(center), size=size, period=period)
         super().__init__(error_scales=error_scales, **kwargs)
         if self.period < MIN_TICKS_PER_ORBIT * self.sim.dt:
             raise ValueError(
                 f"period must span at least {MIN_TICKS_PER_ORBIT} control ticks "
                 f"({MIN_TICKS_PER_ORBIT * self.sim.dt:g} s at timestep {self.sim.dt:g} s), got {period!r}"
             )
-
-    def _pickle_kwargs(self) -> dict[str, Any]:
-        return {**super()._pickle_kwargs(), **self._lemniscate_kwargs}
 
     def _settable_targets(self) -> dict[str, int]:
         """The end-effector target follows the lemniscate: only elbow and posture may be set."""

@@ -10,6 +10,7 @@ import numpy as np
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import DistanceTask
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
 
@@ -66,6 +67,8 @@ class KukaObstacleEnv(GHCEnv):
     **Version history.** v0: first release.
     """
 
+    default_episode_steps = 1000
+
     def __init__(
         self,
         *,
@@ -100,15 +103,7 @@ class KukaObstacleEnv(GHCEnv):
         self._center = np.array([0.45, 0.0, 0.55])
         self._axis = np.array([0.0, 1.0, 0.0])
         self._phase = 0.0
-        self._own_kwargs = dict(
-            obstacle=obstacle,
-            amplitude=amplitude,
-            period=period,
-            safe_distance=safe_distance,
-            collision_penalty=collision_penalty,
-            reward_weights=tuple(reward_weights),
-            initial_hierarchy=initial_hierarchy,
-        )
+        self._collisions = 0  # control ticks of the current step with the tool inside the sphere
         super().__init__(**kwargs)
         self._mocap = self.sim.model.body("obstacle").mocapid[0]
         self._check_hierarchy("initial_hierarchy", initial_hierarchy)
@@ -118,9 +113,6 @@ class KukaObstacleEnv(GHCEnv):
                 f"({MIN_TICKS_PER_PERIOD * self.sim.dt:g} s at timestep {self.sim.dt:g} s), got {period!r}"
             )
 
-    def _pickle_kwargs(self) -> dict[str, Any]:
-        return self._own_kwargs
-
     def _worst_step_reward(self) -> float:
         return -10.0 * float(self.reward_weights.sum()) - self.collision_penalty
 
@@ -129,8 +121,7 @@ class KukaObstacleEnv(GHCEnv):
             "center": self._center,
             "axis": self._axis,
             "phase": self._phase,
-            "collisions": getattr(self, "_collisions", 0),
-            "last_hit": getattr(self, "_last_hit", False),
+            "collisions": self._collisions,
         }
 
     def _set_extra_state(self, state: dict[str, Any]) -> None:
@@ -138,7 +129,6 @@ class KukaObstacleEnv(GHCEnv):
         self._axis = np.array(state["axis"], dtype=float)
         self._phase = float(state["phase"])
         self._collisions = int(state["collisions"])
-        self._last_hit = bool(state["last_hit"])
 
     def _scene_builder(self):
         def build(spec: mujoco.MjSpec) -> None:
@@ -177,7 +167,10 @@ class KukaObstacleEnv(GHCEnv):
                 None reads the simulator (the current state).
             near: distance [m] from the tool to the obstacle's centre below which avoidance leads.
         """
-        d = self._distance() if observation is None else float(np.asarray(observation)[-2])
+        if observation is None:
+            d = self._distance()
+        else:
+            d = float(self.observation_layout.read(observation, "obstacle_distance")[0])
         return "1>2>3" if d < near else "2>3"
 
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
@@ -205,11 +198,14 @@ class KukaObstacleEnv(GHCEnv):
         p, _ = self.obstacle_state()
         return float(np.linalg.norm(self.sim.site_position(self.robot.ee_site) - p))
 
+    def _start_step(self) -> None:
+        self._collisions = 0
+
     def _after_tick(self) -> None:
         self._collisions += self._distance() < OBSTACLE_RADIUS + TOOL_RADIUS
 
     def _extra_info(self) -> dict[str, Any]:
-        return {"collision": bool(getattr(self, "_last_hit", False)), "obstacle_distance": self._distance()}
+        return {"collision": self._collisions > 0, "obstacle_distance": self._distance()}
 
     def _render_markers(self) -> list[Marker]:
         p, _ = self.obstacle_state()
@@ -218,16 +214,22 @@ class KukaObstacleEnv(GHCEnv):
             Marker(p, self.safe_distance, (0.95, 0.6, 0.1, 0.18)),  # the avoidance task's safe distance
         ]
 
-    def _extra_observation(self) -> np.ndarray:
+    def _observation_entries(self) -> list[ObsEntry]:
+        return [
+            ObsEntry("ee_target", 3, -OBS_BOUND, OBS_BOUND, "end-effector target", "m"),
+            ObsEntry("obstacle_position", 3, -OBS_BOUND, OBS_BOUND, "obstacle centre", "m"),
+            ObsEntry("obstacle_velocity", 3, -OBS_BOUND, OBS_BOUND, "obstacle velocity", "m/s"),
+            ObsEntry("obstacle_distance", 1, -OBS_BOUND, OBS_BOUND, "tool tip to obstacle centre", "m"),
+        ]
+
+    def _observation_values(self) -> list[np.ndarray]:
         p, v = self.obstacle_state()
-        return np.concatenate([self._ee_task.target, p, v, [self._distance()]])
+        return [self._ee_task.target, p, v, np.array([self._distance()])]
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         errors = self._task_errors()
         w = self.reward_weights
         hit = self._collisions > 0
-        self._collisions = 0
-        self._last_hit = hit
         terms = {
             "error_ee": -w[0] * min(float(np.linalg.norm(errors[1])) / 0.1, 10.0),
             "error_posture": -w[1] * min(float(np.linalg.norm(errors[2])), 10.0),

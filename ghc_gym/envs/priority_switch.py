@@ -8,6 +8,7 @@ import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_mapping, check_real, check_string, check_vector
 from ghc_gym.scenarios import PAPER_EE_TARGET, PAPER_ELBOW_DIRECTION, elbow_on_sphere
@@ -71,6 +72,8 @@ class KukaPrioritySwitchEnv(GHCEnv):
     **Version history.** v0: first release.
     """
 
+    default_episode_steps = 2500
+
     def __init__(
         self,
         *,
@@ -106,13 +109,6 @@ class KukaPrioritySwitchEnv(GHCEnv):
         check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '1>2>3'")
         self.initial_hierarchy = initial_hierarchy
         self._weights = np.tile(phase_weights("1>2>3"), (self._n_phases, 1))
-        self._own_kwargs = dict(
-            targets=targets,
-            phase_duration=phase_duration,
-            phase_hierarchies=phase_hierarchies,
-            error_scales=tuple(error_scales),
-            initial_hierarchy=initial_hierarchy,
-        )
         super().__init__(**kwargs)
         self._check_hierarchy("initial_hierarchy", initial_hierarchy)
         if self.phase_duration < self.dt:
@@ -122,9 +118,6 @@ class KukaPrioritySwitchEnv(GHCEnv):
             )
 
     # ------------------------------------------------------------------ hooks
-    def _pickle_kwargs(self) -> dict[str, Any]:
-        return self._own_kwargs
-
     def _settable_targets(self) -> dict[str, int]:
         """Targets that ``reset(options={"targets": ...})`` may set, with their sizes."""
         return {"ee": 3, "elbow": 3, "posture": self.robot.n_joints}
@@ -202,7 +195,7 @@ class KukaPrioritySwitchEnv(GHCEnv):
             observation: an observation of this env (unnormalized); its reward-weight entries
                 are used. None reads the current phase.
         """
-        w = self.reward_weights if observation is None else np.asarray(observation)[-5:-2]
+        w = self.reward_weights if observation is None else self.observation_layout.read(observation, "reward_weights")
         order = [int(k) for k in np.argsort(-w, kind="stable") if w[k] > 0]
         return ">".join(str(k + 1) for k in order)
 
@@ -222,17 +215,24 @@ class KukaPrioritySwitchEnv(GHCEnv):
             Marker(self._elbow_task.target, 0.025, (0.1, 0.7, 0.2, 1.0)),
         ]
 
-    def _extra_observation(self) -> np.ndarray:
+    def _observation_entries(self) -> list[ObsEntry]:
+        return [
+            ObsEntry("ee_target", 3, -OBS_BOUND, OBS_BOUND, "end-effector target", "m"),
+            ObsEntry("elbow_target", 3, -OBS_BOUND, OBS_BOUND, "elbow target", "m"),
+            ObsEntry("posture_target", self.robot.n_joints, -OBS_BOUND, OBS_BOUND, "posture target", "rad"),
+            ObsEntry("reward_weights", 3, -OBS_BOUND, OBS_BOUND, "the phase's reward weights", ""),
+            ObsEntry("phase_progress", 1, -OBS_BOUND, OBS_BOUND, "fraction of the phase elapsed", ""),
+        ]
+
+    def _observation_values(self) -> list[np.ndarray]:
         progress = (self.time - self.phase * self.phase_duration) / self.phase_duration
-        return np.concatenate(
-            [
-                self._ee_task.target,
-                self._elbow_task.target,
-                self._posture_task.target,
-                self.reward_weights,
-                [min(progress, 1.0)],
-            ]
-        )
+        return [
+            self._ee_task.target,
+            self._elbow_task.target,
+            self._posture_task.target,
+            self.reward_weights,
+            np.array([min(progress, 1.0)]),
+        ]
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         errors = np.array([np.linalg.norm(e) for e in self._task_errors()])
