@@ -332,9 +332,11 @@ class PriorityLayer(_ParametrizedLayer, _TransitionLayer):
         self._setup_parametrization(options.get("parametrization", "pairwise"))
 
     def options(self) -> dict[str, Any]:
+        """The layer's options as set."""
         return {"parametrization": self.parametrization.kind, "transition_time": self._transition_time}
 
     def command(self, action: Any, time: float) -> bool:
+        """Take the step's action (see :meth:`ActionLayer.command`)."""
         a, clipped = self._checked(action)
         self._target(self.parametrization.decode(0.5 * (a + 1.0)), time)
         return clipped
@@ -357,33 +359,44 @@ class PriorityRateLayer(_ParametrizedLayer):
         self._setup_parametrization(options.get("parametrization", "pairwise"))
         dt = context.control_period
         self.max_rate = check_real(
-            "max_rate", options.get("max_rate", DEFAULT_MAX_RATE), low=0.0, low_open=True, high=1.0 / dt, unit="1/s"
+            "max_rate",
+            options.get("max_rate", DEFAULT_MAX_RATE),
+            low=0.0,
+            low_open=True,
+            high=1.0 / dt,
+            unit="1/s",
         )
         self._params = np.zeros(self.parametrization.size)
         self._rate = np.zeros(self.parametrization.size)
 
     def options(self) -> dict[str, Any]:
+        """The layer's options as set."""
         return {"parametrization": self.parametrization.kind, "max_rate": self.max_rate}
 
     def reset(self, alpha: np.ndarray) -> None:
+        """Start an episode at the priorities ``alpha``."""
         super().reset(alpha)
         self._params = self.parametrization.encode(self._alpha)  # integrated: it must be exact
         self._rate = np.zeros(self.parametrization.size)
 
     def command(self, action: Any, time: float) -> bool:
+        """Take the step's action (see :meth:`ActionLayer.command`)."""
         a, clipped = self._checked(action)
         self._rate = a * self.max_rate
         return clipped
 
     def priorities(self, time: float) -> np.ndarray:
+        """The priority matrix of the tick at ``time`` [s]."""
         self._params = np.clip(self._params + self._rate * self.context.control_period, 0.0, 1.0)
         self._alpha = self.parametrization.decode(self._params)
         return self._alpha
 
     def get_state(self) -> dict[str, Any]:
+        """The layer's part of the env's state (copies)."""
         return {**super().get_state(), "params": self._params.copy(), "rate": self._rate.copy()}
 
     def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned."""
         super().set_state(state)
         self._params = np.array(state["params"], dtype=float)
         self._rate = np.array(state["rate"], dtype=float)
@@ -400,7 +413,10 @@ class HierarchyLayer(_TransitionLayer):
     """
 
     name = "hierarchies"
-    option_defaults: ClassVar[dict[str, Any]] = {"hierarchies": None, "transition_time": DEFAULT_TRANSITION_TIME}
+    option_defaults: ClassVar[dict[str, Any]] = {
+        "hierarchies": None,
+        "transition_time": DEFAULT_TRANSITION_TIME,
+    }
 
     def __init__(self, context: ActionContext, **options: Any) -> None:
         super().__init__(context, **options)
@@ -408,30 +424,44 @@ class HierarchyLayer(_TransitionLayer):
         names = strict_orders(context) if names is None else names
         if isinstance(names, str) or not isinstance(names, Sequence) or not names:
             raise TypeError(f"hierarchies must be a non-empty list of hierarchy strings, got {names!r}")
-        self.hierarchies = [check_string("hierarchies", h, "a hierarchy string such as '1>2>3'") for h in names]
+        self.hierarchies = [
+            check_string("hierarchies", h, "a hierarchy string such as '1>2>3'") for h in names
+        ]
         self._matrices = []
         for h in self.hierarchies:
             try:
                 alpha = parse_hierarchy(h, context.n_tasks)
             except ValueError as exc:
-                raise ValueError(f"hierarchies must hold hierarchies of tasks 1..{context.n_tasks}: {h!r}: {exc}")
-            kept = [context.task_names[k] for k in range(context.n_tasks) if alpha[k, k] and not context.deletable[k]]
+                raise ValueError(
+                    f"hierarchies must hold hierarchies of tasks 1..{context.n_tasks}: {h!r}: {exc}"
+                ) from None
+            kept = [
+                context.task_names[k]
+                for k in range(context.n_tasks)
+                if alpha[k, k] and not context.deletable[k]
+            ]
             if kept:
-                raise ValueError(f"hierarchies must keep the tasks the action cannot delete; {h!r} deletes {kept}")
+                raise ValueError(
+                    f"hierarchies must keep the tasks the action cannot delete; {h!r} deletes {kept}"
+                )
             self._matrices.append(alpha)
         self._space = spaces.Discrete(len(self.hierarchies))
 
     @property
     def action_space(self) -> spaces.Discrete:
+        """The env's action space."""
         return self._space
 
     def labels(self) -> list[str]:
+        """One label per action entry or choice."""
         return list(self.hierarchies)
 
     def options(self) -> dict[str, Any]:
+        """The layer's options as set."""
         return {"hierarchies": list(self.hierarchies), "transition_time": self._transition_time}
 
     def command(self, action: Any, time: float) -> bool:
+        """Take the step's action (see :meth:`ActionLayer.command`)."""
         a = np.asarray(action)
         if a.size != 1 or not np.issubdtype(a.dtype, np.number) or a.reshape(()) != int(a.reshape(())):
             raise ValueError(f"action must be an integer in [0, {self._space.n}), got {action!r}")
@@ -442,6 +472,7 @@ class HierarchyLayer(_TransitionLayer):
         return False
 
     def encode(self, hierarchy: str | np.ndarray) -> int:
+        """The action that commands ``hierarchy``."""
         alpha = parse_hierarchy(hierarchy, self.context.n_tasks) if isinstance(hierarchy, str) else hierarchy
         for k, m in enumerate(self._matrices):
             if np.allclose(m, alpha, atol=1e-9):
@@ -468,5 +499,7 @@ def make_action_layer(action: str | type[ActionLayer], context: ActionContext, *
         check_choice("action", action, sorted(ACTION_LAYERS))
         cls = ACTION_LAYERS[action]
     else:
-        raise TypeError(f"action must be one of {sorted(ACTION_LAYERS)} or an ActionLayer subclass, got {action!r}")
+        raise TypeError(
+            f"action must be one of {sorted(ACTION_LAYERS)} or an ActionLayer subclass, got {action!r}"
+        )
     return cls(context, **options)

@@ -163,6 +163,7 @@ class GHCEnv(gym.Env, EzPickle):
     default_episode_steps: ClassVar[int] = 1000
 
     def __new__(cls, *args: Any, **kwargs: Any) -> GHCEnv:
+        """Record the constructor arguments for pickling."""
         # Every constructor argument, recorded once for pickling (EzPickle re-runs the constructor).
         env = super().__new__(cls)
         env._ezpickle_args, env._ezpickle_kwargs = args, dict(kwargs)
@@ -227,10 +228,15 @@ class GHCEnv(gym.Env, EzPickle):
         # The scene and its tasks.
         self.sim = Simulation(self.robot, preset, scene=self._scene_builder(), timestep=timestep)
         visual = self.sim.model.vis.global_  # the offscreen buffer must hold the requested frame
-        visual.offwidth, visual.offheight = max(visual.offwidth, self.width), max(visual.offheight, self.height)
+        visual.offwidth, visual.offheight = (
+            max(visual.offwidth, self.width),
+            max(visual.offheight, self.height),
+        )
         self.tasks: list[Task] = self._make_tasks()
         self.task_names: tuple[str, ...] = tuple(t.name for t in self.tasks)
-        self._deletable = tuple(allow_deletion and name in self._deletable_tasks() for name in self.task_names)
+        self._deletable = tuple(
+            allow_deletion and name in self._deletable_tasks() for name in self.task_names
+        )
         # The controller.
         frames = tuple(dict.fromkeys(self._tracked_frames()))
         self.controller: Controller = make_controller(
@@ -255,7 +261,12 @@ class GHCEnv(gym.Env, EzPickle):
             hierarchies=hierarchies,
         )
         context = ActionContext(
-            self.task_names, self._deletable, self.sim.dt, self.dt, self.robot.n_joints, self.sim.limits.tau_max
+            self.task_names,
+            self._deletable,
+            self.sim.dt,
+            self.dt,
+            self.robot.n_joints,
+            self.sim.limits.tau_max,
         )
         self.action_layer: ActionLayer = make_action_layer(
             action, context, **{k: v for k, v in given.items() if v is not None}
@@ -369,7 +380,9 @@ class GHCEnv(gym.Env, EzPickle):
         try:
             return self.action_layer.parametrization
         except AttributeError:
-            raise AttributeError(f"action={self.action_layer.name!r} has no priority parametrization") from None
+            raise AttributeError(
+                f"action={self.action_layer.name!r} has no priority parametrization"
+            ) from None
 
     @property
     def transition_time(self) -> float:
@@ -645,7 +658,14 @@ class GHCEnv(gym.Env, EzPickle):
             ObsEntry("q", n, -2 * np.pi, 2 * np.pi, "joint positions", "rad"),
             ObsEntry("v", n, -100.0, 100.0, "joint velocities", "rad/s"),
             *(
-                ObsEntry(f"error_{t.name}", t.dim, -OBS_BOUND, OBS_BOUND, f"error of task ``{t.name}``", t.error_unit)
+                ObsEntry(
+                    f"error_{t.name}",
+                    t.dim,
+                    -OBS_BOUND,
+                    OBS_BOUND,
+                    f"error of task ``{t.name}``",
+                    t.error_unit,
+                )
                 for t in self.tasks
             ),
             *self.action_layer.observation_entries(),
@@ -680,7 +700,9 @@ class GHCEnv(gym.Env, EzPickle):
         return self._errors
 
     def _named_errors(self) -> dict[str, float]:
-        return {t.name: math.sqrt(float(e.dot(e))) for t, e in zip(self.tasks, self._task_errors(), strict=True)}
+        return {
+            t.name: math.sqrt(float(e.dot(e))) for t, e in zip(self.tasks, self._task_errors(), strict=True)
+        }
 
     def _refresh(self) -> None:
         """Run :meth:`_before_tick` once per simulated state.

@@ -48,8 +48,12 @@ class FailureMonitor:
         max_fallback_ticks: consecutive QP failures tolerated before the episode ends.
     """
 
-    def __init__(self, sim: Simulation, mass_matrix: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                 max_fallback_ticks: int) -> None:
+    def __init__(
+        self,
+        sim: Simulation,
+        mass_matrix: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        max_fallback_ticks: int,
+    ) -> None:
         self.sim = sim
         self._mass_matrix = mass_matrix
         self.max_fallback_ticks = max_fallback_ticks
@@ -105,6 +109,7 @@ class FailureMonitor:
         return failure
 
     def unsafe(self) -> tuple[bool, str]:
+        """Whether the joint state is unsafe (far past a limit, or not finite), and why."""
         q, v = self.sim.q, self.sim.v
         lim = self.sim.limits
         # One reduction per check (this runs every tick); numpy's max propagates NaN.

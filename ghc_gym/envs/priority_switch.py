@@ -195,7 +195,11 @@ class KukaPrioritySwitchEnv(GHCEnv):
             observation: an observation of this env (unnormalized); its reward-weight entries
                 are used. None reads the current phase.
         """
-        w = self.reward_weights if observation is None else self.observation_layout.read(observation, "reward_weights")
+        w = (
+            self.reward_weights
+            if observation is None
+            else self.observation_layout.read(observation, "reward_weights")
+        )
         order = [int(k) for k in np.argsort(-w, kind="stable") if w[k] > 0]
         return ">".join(str(k + 1) for k in order)
 

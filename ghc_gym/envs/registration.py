@@ -23,7 +23,8 @@ ENV_CLASSES: dict[str, type[GHCEnv]] = {
 
 #: id -> (entry point, max_episode_steps), derived from :data:`ENV_CLASSES`.
 ENV_SPECS: dict[str, tuple[str, int]] = {
-    env_id: (f"{cls.__module__}:{cls.__name__}", cls.default_episode_steps) for env_id, cls in ENV_CLASSES.items()
+    env_id: (f"{cls.__module__}:{cls.__name__}", cls.default_episode_steps)
+    for env_id, cls in ENV_CLASSES.items()
 }
 
 #: Applied above the time limit: tells the env the limit in force (see EpisodeLimit).

@@ -39,10 +39,10 @@ def capture_state(env: Any) -> dict[str, Any]:
 
     Holds MuJoCo's state (``time``, ``qpos``, ``qvel``, ``act``, ``ctrl``, ``qacc_warmstart``,
     ``mocap_pos``, ``mocap_quat``, plus a copy of its whole data as ``mjdata``, whose derived
-    quantities the next tick reads), the action layer's state (the priorities, their eq. 15 transition or integrated parameters), every task's
-    targets and internal state (integrators, the force task's contact hysteresis), the
-    fallback count, the env's own state (phases, obstacle motion, measurements) and the state
-    of ``np_random``. Wrappers' counters (the time limit's step count) are not part of it.
+    quantities the next tick reads), the action layer's state (the priorities, their eq. 15
+    transition or integrated parameters), every task's targets and internal state (integrators,
+    the force task's contact hysteresis), the fallback count, the env's own state (phases,
+    obstacle motion, measurements) and the state of ``np_random``. Wrappers' counters (the time limit's step count) are not part of it.
     The dict holds copies and pickles.
     """
     data = env.sim.data
