@@ -42,8 +42,8 @@ def capture_state(env: Any) -> dict[str, Any]:
     quantities the next tick reads), the action layer's state (the priorities, their eq. 15
     transition or integrated parameters), every task's targets and internal state (integrators,
     the force task's contact hysteresis), the fallback count, the env's own state (phases,
-    obstacle motion, measurements) and the state of ``np_random``. Wrappers' counters (the time limit's step count) are not part of it.
-    The dict holds copies and pickles.
+    obstacle motion, measurements) and the state of ``np_random``. Wrappers' counters (the time
+    limit's step count) are not part of it. The dict holds copies and pickles.
     """
     data = env.sim.data
     return {
