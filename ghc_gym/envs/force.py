@@ -74,15 +74,41 @@ class KukaForceEnv(GHCEnv):
     ``reward_weights = (1, 1, 0.1)``; terms in ``info["reward_terms"]``; ``info["contact_force"]``
     [N] and ``info["in_contact"]`` (force row active).
 
-    **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9), the
-    table target (3), desired force, measured force [N], the contact flag and the time since the
-    reset [s]: 43 values.
+    **Observation** (:attr:`observation_layout`, 43 values on the default robot):
 
-    **Action.** As in every ghc_gym env: 5 values (pairwise), 8 (full).
+    =====  =================  =======================================  =====
+    index  name               entry                                    unit
+    =====  =================  =======================================  =====
+    0-6    ``q``              joint positions                          rad
+    7-13   ``v``              joint velocities                         rad/s
+    14-16  ``error_ee``       error of task ``ee``                     m, N
+    17-19  ``error_elbow``    error of task ``elbow``                  m
+    20-26  ``error_posture``  error of task ``posture``                rad
+    27-35  ``alpha``          priority matrix alpha, row-major
+    36-38  ``table_target``   end-effector target on the table         m
+    39     ``desired_force``  desired contact force                    N
+    40     ``contact_force``  measured contact force                   N
+    41     ``in_contact``     1 while the force row is active, else 0
+    42     ``time``           time since the reset                     s
+    =====  =================  =======================================  =====
+
+    **Action** (``action="priorities"``, pairwise; ``"full"`` has 8 entries, and
+    :mod:`~ghc_gym.envs.action_layers` lists the other layers): ``(a + 1) / 2`` is the parameter.
+
+    =====  ====================  =======
+    index  entry                 range
+    =====  ====================  =======
+    0      alpha[ee,elbow]       [-1, 1]
+    1      alpha[ee,posture]     [-1, 1]
+    2      alpha[elbow,posture]  [-1, 1]
+    3      active[ee]            [-1, 1]
+    4      active[elbow]         [-1, 1]
+    =====  ====================  =======
 
     **Episode end.** Truncated after 500 steps (10 s). Terminated on unsafe joint states or a
     contact force above 20 times the desired force; truncated early on a failure. An early end
-    pays ``failure_penalty`` = -10 sum(reward_weights) x 500 (-10500 by default).
+    pays ``failure_penalty`` = -10 sum(reward_weights) x the episode's step limit
+    (:attr:`episode_limit`; -10500 with the defaults).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``desired_force`` [N],
     ``contact_threshold`` [N], ``reward_weights``, ``target`` ((x, y) on the table [m]) and
@@ -91,7 +117,9 @@ class KukaForceEnv(GHCEnv):
     distance from the base axis: 2.5 N under ``paper`` at the default target);
     ``contact_threshold`` in (0, desired_force); ``reward_weights`` non-negative, not all 0.
 
-    **Version history.** v0: first release.
+    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
+    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
+    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     default_episode_steps = 500

@@ -63,20 +63,54 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
     Under the default ``preset="paper"`` (|v| <= 1.2 rad/s, |tau| <= 1.5 N m, no gravity) the limits
     bind.
 
-    **Reward, observation, action, phases.** As in the priority-switching env (phase weights from
-    the paper's schedule by default), with the end-effector error scale 0.02 m; the observation's
-    end-effector target is the current point of the lemniscate. 54 values; action size 5
-    (pairwise).
+    **Reward and phases.** As in the priority-switching env (phase weights from the paper's
+    schedule by default), with the end-effector error scale 0.02 m. The observation's end-effector
+    target is the current point of the lemniscate.
+
+    **Observation** (:attr:`observation_layout`, 54 values on the default robot):
+
+    =====  ==================  ================================  =====
+    index  name                entry                             unit
+    =====  ==================  ================================  =====
+    0-6    ``q``               joint positions                   rad
+    7-13   ``v``               joint velocities                  rad/s
+    14-16  ``error_ee``        error of task ``ee``              m
+    17-19  ``error_elbow``     error of task ``elbow``           m
+    20-26  ``error_posture``   error of task ``posture``         rad
+    27-35  ``alpha``           priority matrix alpha, row-major
+    36-38  ``ee_target``       end-effector target               m
+    39-41  ``elbow_target``    elbow target                      m
+    42-48  ``posture_target``  posture target                    rad
+    49-51  ``reward_weights``  the phase's reward weights
+    52     ``phase_progress``  fraction of the phase elapsed
+    53     ``time``            time since the reset              s
+    =====  ==================  ================================  =====
+
+    **Action** (``action="priorities"``, pairwise; ``"full"`` has 8 entries, and
+    :mod:`~ghc_gym.envs.action_layers` lists the other layers): ``(a + 1) / 2`` is the parameter.
+
+    =====  ====================  =======
+    index  entry                 range
+    =====  ====================  =======
+    0      alpha[ee,elbow]       [-1, 1]
+    1      alpha[ee,posture]     [-1, 1]
+    2      alpha[elbow,posture]  [-1, 1]
+    3      active[ee]            [-1, 1]
+    4      active[elbow]         [-1, 1]
+    =====  ====================  =======
 
     **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate,
-    failures truncate early; an early end pays ``failure_penalty`` = -10 x 2500 = -25000.
+    failures truncate early; an early end pays ``failure_penalty`` = -10 x the episode's step
+    limit (:attr:`episode_limit`; -25000 with the defaults).
 
     **Arguments.** Those of the priority-switching env (``error_scales`` default
     (0.02, 0.1, 1.0)), plus ``center`` [m], ``size`` [m] (in (0, 1]) and ``period`` [s] (at
     least 100 control ticks). Reset targets: ``elbow`` and ``posture`` (the end effector's
     follows the lemniscate).
 
-    **Version history.** v0: first release.
+    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
+    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
+    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     def __init__(

@@ -48,15 +48,41 @@ class KukaObstacleEnv(GHCEnv):
     top (``1>2>3``) and let the end effector yield; lower it again once it has passed (``2>3`` or
     ``2>1>3``). No fixed strict order does both. :meth:`scripted_hierarchy` implements this rule.
 
-    **Observation** (flat): q (7), v (7), task errors (1 + 3 + 7), priority matrix (9), ee target
-    (3), obstacle position (3) and velocity (3), distance from the tool to the obstacle (1), time
-    since the reset [s] (1): 45.
+    **Observation** (:attr:`observation_layout`, 45 values on the default robot):
 
-    **Action.** Pairwise: 3 pair values + 2 activations = 5; full: 8.
+    =====  =====================  ================================  =====
+    index  name                   entry                             unit
+    =====  =====================  ================================  =====
+    0-6    ``q``                  joint positions                   rad
+    7-13   ``v``                  joint velocities                  rad/s
+    14     ``error_avoid``        error of task ``avoid``           m
+    15-17  ``error_ee``           error of task ``ee``              m
+    18-24  ``error_posture``      error of task ``posture``         rad
+    25-33  ``alpha``              priority matrix alpha, row-major
+    34-36  ``ee_target``          end-effector target               m
+    37-39  ``obstacle_position``  obstacle centre                   m
+    40-42  ``obstacle_velocity``  obstacle velocity                 m/s
+    43     ``obstacle_distance``  tool tip to obstacle centre       m
+    44     ``time``               time since the reset              s
+    =====  =====================  ================================  =====
+
+    **Action** (``action="priorities"``, pairwise; ``"full"`` has 8 entries, and
+    :mod:`~ghc_gym.envs.action_layers` lists the other layers): ``(a + 1) / 2`` is the parameter.
+
+    =====  ====================  =======
+    index  entry                 range
+    =====  ====================  =======
+    0      alpha[avoid,ee]       [-1, 1]
+    1      alpha[avoid,posture]  [-1, 1]
+    2      alpha[ee,posture]     [-1, 1]
+    3      active[avoid]         [-1, 1]
+    4      active[ee]            [-1, 1]
+    =====  ====================  =======
 
     **Episode end.** Truncated after 1000 steps (20 s); unsafe joint states terminate, failures
     truncate early; an early end pays ``failure_penalty`` =
-    -(10 sum(reward_weights) + collision_penalty) x 1000 (-60500 by default).
+    -(10 sum(reward_weights) + collision_penalty) x the episode's step limit (:attr:`episode_limit`;
+    -60500 with the defaults).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``obstacle`` ("random" or
     "fixed"), ``amplitude`` [m], ``period`` [s], ``safe_distance`` [m], ``collision_penalty``,
@@ -64,7 +90,9 @@ class KukaObstacleEnv(GHCEnv):
     100 control ticks, ``safe_distance`` in (0.09, 1] m (above the sphere's plus the tool's
     radius), ``collision_penalty`` >= 0, ``reward_weights`` non-negative, not all 0.
 
-    **Version history.** v0: first release.
+    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
+    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
+    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     default_episode_steps = 1000

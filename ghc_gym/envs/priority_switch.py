@@ -50,17 +50,43 @@ class KukaPrioritySwitchEnv(GHCEnv):
     ``-sum_i w_i min(e_i / s_i, 10) / sum_i w_i`` with task error norms ``e_i`` and scales
     ``error_scales`` (0.1 m, 0.1 m, 1 rad), so no constant hierarchy is optimal.
 
-    **Observation** (flat): q (7), v (7), task errors (3 + 3 + 7), the priority matrix (9,
-    row-major), ee target (3), elbow target (3), posture target (7), the phase's reward weights (3)
-    the fraction of the phase elapsed (1) and the time since the reset [s] (1): 54 values.
+    **Observation** (:attr:`observation_layout`, 54 values on the default robot):
 
-    **Action.** The priorities (see :class:`~ghc_gym.envs.base.GHCEnv`): pairwise 3 pair values +
-    2 activations (ee, elbow) = 5; full 8; without deletion 3 (pairwise) or 6 (full).
+    =====  ==================  ================================  =====
+    index  name                entry                             unit
+    =====  ==================  ================================  =====
+    0-6    ``q``               joint positions                   rad
+    7-13   ``v``               joint velocities                  rad/s
+    14-16  ``error_ee``        error of task ``ee``              m
+    17-19  ``error_elbow``     error of task ``elbow``           m
+    20-26  ``error_posture``   error of task ``posture``         rad
+    27-35  ``alpha``           priority matrix alpha, row-major
+    36-38  ``ee_target``       end-effector target               m
+    39-41  ``elbow_target``    elbow target                      m
+    42-48  ``posture_target``  posture target                    rad
+    49-51  ``reward_weights``  the phase's reward weights
+    52     ``phase_progress``  fraction of the phase elapsed
+    53     ``time``            time since the reset              s
+    =====  ==================  ================================  =====
+
+    **Action** (``action="priorities"``, pairwise; ``"full"`` has 8 entries, and
+    :mod:`~ghc_gym.envs.action_layers` lists the other layers): ``(a + 1) / 2`` is the parameter.
+
+    =====  ====================  =======
+    index  entry                 range
+    =====  ====================  =======
+    0      alpha[ee,elbow]       [-1, 1]
+    1      alpha[ee,posture]     [-1, 1]
+    2      alpha[elbow,posture]  [-1, 1]
+    3      active[ee]            [-1, 1]
+    4      active[elbow]         [-1, 1]
+    =====  ====================  =======
 
     **Episode end.** Truncated after 2500 steps (50 s: the paper's five 10 s phases); terminated
     if a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound;
     truncated early on a failure (see :class:`~ghc_gym.envs.base.GHCEnv`). An early end pays
-    ``failure_penalty`` = -10 (the lowest step reward) x 2500 = -25000.
+    ``failure_penalty`` = -10 (the lowest step reward) x the episode's step limit
+    (:attr:`episode_limit`; -25000 with the defaults).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``targets``,
     ``phase_duration`` [s], ``phase_hierarchies`` (a ``=>``-separated string, or "random"),
@@ -69,7 +95,9 @@ class KukaPrioritySwitchEnv(GHCEnv):
     ``posture``; other names raise). ``phase_duration`` is at least one env step and
     ``error_scales`` positive.
 
-    **Version history.** v0: first release.
+    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
+    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
+    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     default_episode_steps = 2500
