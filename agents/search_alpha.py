@@ -17,9 +17,9 @@ import json
 import sys
 from pathlib import Path
 
+from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
 from ghc_gym.training.evaluate import evaluate
-from ghc_gym.training.train import limit_threads
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -50,7 +50,6 @@ import time
 from pathlib import Path
 
 from ghc_gym.controller import COMPILED_SOLVER, CONTROLLERS, available_solvers
-from ghc_gym.experiments.machine import machine_info
 from ghc_gym.experiments.random_problems import (
     DT,
     ICUB_FRAMES,
@@ -62,6 +61,7 @@ from ghc_gym.experiments.random_problems import (
     kuka,
     run_config,
 )
+from ghc_gym.machine import machine_info
 
 SOLVERS = ("piqp", "daqp", "quadprog", "proxqp")
 PACKAGES = ("numpy", "pin", "qpsolvers", "piqp", "daqp", "quadprog", "proxsuite", "scipy")

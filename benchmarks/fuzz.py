@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ghc_gym.experiments.machine import machine_info  # noqa: E402
+from ghc_gym.machine import machine_info  # noqa: E402
 from tests.test_fuzz import ENV_IDS, Counts, fuzz_episode  # noqa: E402
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ghc_gym.experiments.machine import machine_info
+from ghc_gym.machine import machine_info
 
 PACKAGES = ("numpy", "gymnasium", "mujoco", "pin", "qpsolvers", "piqp")
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ghc_gym.controller import FramePositionTask, PostureTask, make_controller, parse_hierarchy
 from ghc_gym.envs import Simulation
-from ghc_gym.experiments.machine import machine_info
+from ghc_gym.machine import machine_info
 from ghc_gym.robots import get_robot
 from ghc_gym.scenarios import PAPER_TARGETS
 

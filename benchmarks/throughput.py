@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ghc_gym.experiments.machine import machine_info
+from ghc_gym.machine import machine_info
 
 N_ENVS = 2
 PACKAGES = (

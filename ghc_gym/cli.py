@@ -68,7 +68,7 @@ def _demo(args: argparse.Namespace) -> int:
 def _plot(history: np.ndarray, schedule, path: str) -> None:
     from pathlib import Path
 
-    from ghc_gym.experiments.plotting import mark_phases, pyplot, save
+    from ghc_gym.plotting import mark_phases, pyplot, save
 
     try:
         plt = pyplot()
@@ -103,7 +103,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise SystemExit(f"ghc-gym reproduce: {exc}") from exc
     try:
-        from ghc_gym.experiments.plotting import pyplot
+        from ghc_gym.plotting import pyplot
 
         pyplot()
     except ImportError as exc:

@@ -227,6 +227,7 @@ RESET = [
 RESET_SPECIFIC = {
     KukaPrioritySwitchEnv: [
         ({"targets": "paper"}, TypeError, "options['targets']"),
+        ({"targets": None}, TypeError, "options['targets']"),
         ({"targets": {"bogus": [0, 0, 0]}}, ValueError, "bogus"),
         ({"targets": {"ee": None}}, TypeError, "options['targets']['ee']"),
         ({"targets": {"ee": [NAN, 0.0, 0.5]}}, ValueError, "options['targets']['ee']"),

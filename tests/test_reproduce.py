@@ -21,9 +21,9 @@ from hypothesis.extra.numpy import arrays
 
 from ghc_gym.experiments import EXPERIMENTS, Settings, jerk_integral, reproduce
 from ghc_gym.experiments.force import FORCE_TOLERANCE, SETTLE_AFTER
-from ghc_gym.experiments.plotting import PRESET_LABEL
 from ghc_gym.experiments.progress import ProgressBar
 from ghc_gym.experiments.switching import GAP_THRESHOLD, top_tasks
+from ghc_gym.plotting import PRESET_LABEL
 from ghc_gym.robots import get_robot
 
 PRESETS = ("paper", "real")

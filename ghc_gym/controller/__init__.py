@@ -54,8 +54,11 @@ def make_controller(name: str, *args: Any, **kwargs: Any) -> Controller:
         **kwargs: keyword arguments of the controller class.
 
     Raises:
+        TypeError: ``name`` is not a string.
         ValueError: unknown name (the message lists the known ones).
     """
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a controller name, one of {sorted(CONTROLLERS)}; got {name!r}")
     try:
         cls = CONTROLLERS[name]
     except KeyError:

@@ -19,10 +19,16 @@ Cost terms common to all controllers (``w_r`` = ``regularization``, ``d`` = ``da
 * ``slack_weight * sum(s) + sum(s^2)`` on the slacks (an exact L1 penalty: the slacks are zero
   whenever the limits can be met).
 
-A controller is a *description* (model, tasks, limits, weights) and runs on an *engine*: the
-reference engine (this module, :mod:`~ghc_gym.controller.assembly`, :mod:`~ghc_gym.controller.qp`
-and the controllers' ``_solve``: numpy, any qpsolvers backend) or, for GHC with the built-in
-tasks, the compiled one (:mod:`ghc_gym.controller.compiled`).
+A controller is a *description* (model, tasks, limits, weights) and runs on an *engine*. This
+module is the reference engine (with :mod:`~ghc_gym.controller.assembly`,
+:mod:`~ghc_gym.controller.qp` and the controllers' ``_solve``: numpy, any qpsolvers backend); a
+controller class with another implementation of its tick supplies it through
+:meth:`Controller._fast_engine` (GHC: the compiled engine of :mod:`ghc_gym.controller.compiled`).
+The base class knows no engine but its own.
+
+Settings assigned after construction (``limits``, the weights, ``eps``, ``dt``,
+``max_task_acceleration``, ``solver_options``) are checked as at construction and take effect at
+the next tick on every engine; ``model``, ``tasks`` and ``solver`` are fixed (assigning one raises).
 """
 
 from __future__ import annotations
@@ -31,11 +37,11 @@ import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
 from ghc_gym.controller import assembly
-from ghc_gym.controller.compiled import COMPILED_SOLVER, CompiledEngine, unsupported_reason
 from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.limits import JointLimits, VelocityBounds, next_velocity_bounds
@@ -62,6 +68,22 @@ _ACTIVE_TOL = 1e-6
 #: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
 #: (covers HQP's cascade margin).
 _TORQUE_TOL = 1e-4
+#: Smallest ``regularization``: below it ``J^T J + w_r I`` is singular in double precision for
+#: the Jacobians here (entries up to ~1, products up to ~1: a condition number of 1e12 at most).
+MIN_REGULARIZATION = 1e-12
+#: Settings checked again when assigned after construction, and those that cannot change.
+_SETTINGS = (
+    "limits",
+    "dt",
+    "regularization",
+    "torque_regularization",
+    "damping",
+    "slack_weight",
+    "eps",
+    "max_task_acceleration",
+    "solver_options",
+)
+_FIXED = ("model", "tasks", "solver")
 #: Growth of the slack penalty with a velocity's excess over its bound (see
 #: :meth:`Controller._slack_weight`): set by the fuzz of ``tests/test_fuzz.py`` (at 1 the limits
 #: gave way in 1 of ~20,000 fuzzed ticks where braking was possible, at 10 in none).
@@ -110,6 +132,24 @@ def _number(label: str, value: float, *, positive: bool) -> float:
         kind = "positive" if positive else "non-negative"
         raise ValueError(f"{label} must be a {kind} finite number, got {value!r}")
     return value
+
+
+class FastEngine(Protocol):
+    """What a controller's own implementation of its tick supplies (see :meth:`Controller._fast_engine`)."""
+
+    name: str
+    solver: str
+
+    def output(
+        self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None, start: float
+    ) -> ControlOutput:
+        """One tick from validated inputs."""
+
+    def invalidate(self) -> None:
+        """The description changed: rebuild before the next tick."""
+
+    def check_solver_options(self, options: dict) -> None:
+        """Raise ValueError if the engine's solver does not take ``options``."""
 
 
 class Controller(ABC):
@@ -168,62 +208,114 @@ class Controller(ABC):
     ) -> None:
         if not isinstance(model, RobotModel):
             raise TypeError(f"model must be a RobotModel, got {type(model).__name__}")
-        self.model = model
         if isinstance(tasks, Task) or not isinstance(tasks, Sequence):
             raise TypeError(f"tasks must be a sequence of Task, got {tasks!r}")
-        self.tasks = list(tasks)
-        if not self.tasks:
+        tasks = list(tasks)
+        if not tasks:
             raise ValueError("tasks must name at least one task")
-        if not all(isinstance(t, Task) for t in self.tasks):
+        if not all(isinstance(t, Task) for t in tasks):
             raise TypeError("every entry of tasks must be a Task")
-        names = [t.name for t in self.tasks]
+        names = [t.name for t in tasks]
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
-        if limits is not None and not isinstance(limits, JointLimits):
-            raise TypeError(f"limits must be a JointLimits or None, got {type(limits).__name__}")
-        if limits is not None and limits.n != model.nv:
-            raise ValueError(f"limits are for {limits.n} joints, the model has {model.nv}")
+        object.__setattr__(self, "model", model)
+        object.__setattr__(self, "tasks", tasks)
+        self._fast: FastEngine | None = None
         self.limits = limits
-        self.dt = _number("dt", dt, positive=True)
-        self.regularization = _number("regularization", regularization, positive=True)
-        self.torque_regularization = _number(
-            "torque_regularization",
-            regularization if torque_regularization is None else torque_regularization,
-            positive=False,
+        self.dt = dt
+        self.regularization = regularization
+        self.torque_regularization = (
+            regularization if torque_regularization is None else (torque_regularization)
         )
-        self.damping = _number("damping", damping, positive=False)
-        self.slack_weight = _number("slack_weight", slack_weight, positive=True)
-        self.eps = _number("eps", eps, positive=True)
-        self.max_task_acceleration = _number("max_task_acceleration", max_task_acceleration, positive=True)
+        self.damping = damping
+        self.slack_weight = slack_weight
+        self.eps = eps
+        self.max_task_acceleration = max_task_acceleration
         if not isinstance(engine, str) or engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
         if solver is not None and not isinstance(solver, str):
             raise TypeError(f"solver must be a solver name or None, got {solver!r}")
         if solver_options is not None and not isinstance(solver_options, dict):
             raise TypeError(f"solver_options must be a dict or None, got {solver_options!r}")
-        self.solver_options = dict(solver_options or {})
+        options = dict(solver_options or {})
         self.task_dims = np.array([t.dim for t in self.tasks], dtype=int)
         self._valid_alpha = b""
         self._retried = 0  # QPs of the current tick solved only by a second attempt
-        self._compiled: CompiledEngine | None = None
-        reason = "engine='reference' was asked for"
+        fast, reason = (None, "engine='reference' was asked for")
         if engine != "reference":
-            reason = unsupported_reason(self, solver, self.solver_options)
-            if engine == "compiled" and reason:
+            fast, reason = self._fast_engine(solver, options)
+            if engine == "compiled" and fast is None:
                 raise ValueError(f"engine='compiled' cannot run this controller: {reason}")
-        #: Why the compiled engine is not used ("" when it is).
+        #: Why the reference engine runs the ticks ("" when another engine does).
         self.engine_reason = reason
-        if not reason:
-            self.solver = COMPILED_SOLVER
-            self._compiled = CompiledEngine(self)
+        if fast is not None:
+            object.__setattr__(self, "solver", fast.solver)
         else:
-            self.solver = check_solver(DEFAULT_SOLVER if solver is None else solver)
-            check_solver_options(self.solver, self.solver_options)
+            object.__setattr__(self, "solver", check_solver(DEFAULT_SOLVER if solver is None else solver))
+        self._fast = fast
+        self.solver_options = options
+
+    def _fast_engine(self, solver: str | None, solver_options: dict) -> tuple[FastEngine | None, str]:
+        """Another implementation of this controller's tick, or None and why not (default: none).
+
+        Called at the end of construction (the description is set; ``solver`` is not yet).
+        """
+        return None, f"the compiled engine runs GHC only, not {self.name!r}"
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _FIXED:
+            raise AttributeError(f"{name} is fixed at construction; build a new controller to change it")
+        if name in _SETTINGS:
+            value = self._checked_setting(name, value)
+            object.__setattr__(self, name, value)
+            fast = self.__dict__.get("_fast")
+            if fast is not None:
+                fast.invalidate()  # the next tick runs with the new setting
+            return
+        object.__setattr__(self, name, value)
+
+    def _checked_setting(self, name: str, value: Any) -> Any:
+        """A setting checked as at construction (see the class's arguments).
+
+        Raises:
+            TypeError: a value of the wrong kind.
+            ValueError: a value out of range.
+        """
+        if name == "limits":
+            if value is not None and not isinstance(value, JointLimits):
+                raise TypeError(f"limits must be a JointLimits or None, got {type(value).__name__}")
+            if value is not None and value.n != self.model.nv:
+                raise ValueError(f"limits are for {value.n} joints, the model has {self.model.nv}")
+            return value
+        if name == "solver_options":
+            if not isinstance(value, dict):
+                raise TypeError(f"solver_options must be a dict, got {value!r}")
+            if "solver" in self.__dict__:  # construction checks them once the solver is known
+                self._check_solver_options(dict(value))
+            return dict(value)
+        if name == "regularization":
+            value = _number(name, value, positive=True)
+            if value < MIN_REGULARIZATION:
+                raise ValueError(
+                    f"regularization must be at least {MIN_REGULARIZATION:g} (below it the task terms "
+                    f"J^T J + w_r I are singular in double precision and every QP fails), got {value!r}"
+                )
+            return value
+        positive = name not in ("torque_regularization", "damping")
+        return _number(name, value, positive=positive)
+
+    def _check_solver_options(self, options: dict) -> None:
+        """Raise if the controller's solver does not take ``options``."""
+        fast = self.__dict__.get("_fast")
+        if fast is not None:
+            fast.check_solver_options(options)
+        else:
+            check_solver_options(self.solver, options)
 
     @property
     def engine(self) -> str:
         """The engine that computes the ticks: ``"compiled"`` or ``"reference"``."""
-        return "reference" if self._compiled is None else "compiled"
+        return "reference" if self._fast is None else self._fast.name
 
     @property
     def n_tasks(self) -> int:
@@ -276,8 +368,8 @@ class Controller(ABC):
             alpha = validate_alpha(alpha, self.n_tasks)
             self._valid_alpha = alpha.tobytes()  # the same matrix again needs no checks
         contact_torque = self._contact_torque(contact_jacobian, contact_wrench)
-        if self._compiled is not None:
-            return self._compiled.output(q, v, alpha, contact_torque, start)
+        if self._fast is not None:
+            return self._fast.output(q, v, alpha, contact_torque, start)
         tick = self._build_tick(q, v, alpha, np.zeros(n) if contact_torque is None else contact_torque)
         self._retried = 0
         qdd, qdd_task, slack, n_qp, solve_time, extra = self._solve(tick)

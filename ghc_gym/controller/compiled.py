@@ -15,7 +15,6 @@ classes, not subclasses), any :class:`~ghc_gym.controller.limits.JointLimits`, a
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -24,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
+from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.qp import QuadraticProblem
 from ghc_gym.controller.tasks import (
@@ -35,7 +35,7 @@ from ghc_gym.controller.tasks import (
 )
 
 if TYPE_CHECKING:
-    from ghc_gym.controller.base import Controller
+    from ghc_gym.controller.base import Controller as GHCController
 
 try:
     from ghc_gym.controller import _engine
@@ -70,20 +70,16 @@ _STATUS = {
 }
 
 
-def unsupported_reason(controller: Controller, solver: str | None, solver_options: dict) -> str:
-    """Why the compiled engine cannot run ``controller`` ("" if it can).
+def unsupported_reason(controller: GHCController, solver: str | None, solver_options: dict) -> str:
+    """Why the compiled engine cannot run the GHC controller ``controller`` ("" if it can).
 
     Args:
-        controller: a controller being constructed (model, tasks and limits set).
+        controller: a GHC controller being constructed (model, tasks, limits and weights set).
         solver: the solver asked for (None: the engine's own).
         solver_options: the solver options asked for.
     """
-    from ghc_gym.controller.ghc import GHCController
-
     if _engine is None:
         return _IMPORT_ERROR
-    if type(controller) is not GHCController:
-        return f"the compiled engine runs GHC only, not {controller.name!r}"
     for task in controller.tasks:
         if type(task) not in _KIND:
             return f"task {task.name!r} is a {type(task).__name__}, not one of the built-in tasks"
@@ -134,14 +130,6 @@ _PIECES: dict[type, Callable[[Any], tuple[np.ndarray, ...]]] = {
 }
 
 
-@functools.cache
-def _base() -> Any:
-    """:mod:`ghc_gym.controller.base` (which imports this module)."""
-    from ghc_gym.controller import base
-
-    return base
-
-
 _PARAM_SIZE = {0: 9, 1: 15, 3: 3, 4: 7, 5: 6}
 
 
@@ -154,10 +142,21 @@ class CompiledEngine:
     """
 
     name = "compiled"
+    solver = COMPILED_SOLVER
 
-    def __init__(self, controller: Controller) -> None:
+    def __init__(self, controller: GHCController) -> None:
         self._controller = controller
         self._build()
+
+    def invalidate(self) -> None:
+        """The controller's settings changed: rebuild the C++ tick before the next one."""
+        self._tick = None
+
+    def check_solver_options(self, options: dict) -> None:
+        """Raise ValueError: the compiled solver takes no options."""
+        unknown = sorted(set(options) - COMPILED_SOLVER_OPTIONS)
+        if unknown:
+            raise ValueError(f"solver {COMPILED_SOLVER!r} takes no options, got {unknown}")
 
     def _build(self) -> None:
         ctrl = self._controller
@@ -291,7 +290,7 @@ class CompiledEngine:
         else:
             active = ()
         nt, n = self._shape
-        diag = _base().ControlDiagnostics(
+        diag = ControlDiagnostics(
             controller=ctrl.name,
             solver=COMPILED_SOLVER,
             status="optimal",
@@ -319,4 +318,4 @@ class CompiledEngine:
         tau = out[s["tau"]]
         if not math.isfinite(tau.dot(tau)):
             raise ValueError("non-finite torque computed; inputs were probably ill-conditioned")
-        return _base().ControlOutput(tau=tau, diagnostics=diag)
+        return ControlOutput(tau=tau, diagnostics=diag)

@@ -19,8 +19,8 @@ from ghc_gym.envs import KukaForceEnv
 from ghc_gym.envs.force import DESIRED_FORCE
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings
-from ghc_gym.experiments.plotting import PRESET_LABEL, plot_alphas, pyplot, save
 from ghc_gym.experiments.recording import Progress, Recording, record
+from ghc_gym.plotting import PRESET_LABEL, plot_alphas, pyplot, save
 from ghc_gym.robots import get_robot
 from ghc_gym.schedules import Schedule
 

@@ -18,9 +18,9 @@ from ghc_gym.envs import KukaLemniscateEnv
 from ghc_gym.envs.lemniscate import lemniscate
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, schedule_command
-from ghc_gym.experiments.plotting import PRESET_LABEL, mark_phases, plot_errors, pyplot, save
 from ghc_gym.experiments.recording import Progress, Recording, record
 from ghc_gym.experiments.switching import top_tasks
+from ghc_gym.plotting import PRESET_LABEL, mark_phases, plot_errors, pyplot, save
 from ghc_gym.robots import get_robot
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule
 

@@ -17,8 +17,8 @@ import numpy as np
 from ghc_gym.envs import KukaPrioritySwitchEnv
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, steady_state
-from ghc_gym.experiments.plotting import PRESET_LABEL, pyplot, save
 from ghc_gym.experiments.recording import Progress, Recording, record
+from ghc_gym.plotting import PRESET_LABEL, pyplot, save
 
 __all__ = ["ALPHA12_VALUES", "NonStrictExperiment", "nonstrict_alpha"]
 

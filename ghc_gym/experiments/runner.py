@@ -31,14 +31,14 @@ from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings
 from ghc_gym.experiments.force import ForceExperiment
 from ghc_gym.experiments.lemniscate import LemniscateExperiment
-from ghc_gym.experiments.machine import machine_info
 from ghc_gym.experiments.nonstrict import NonStrictExperiment
-from ghc_gym.experiments.plotting import pyplot
 from ghc_gym.experiments.progress import ProgressBar
 from ghc_gym.experiments.recording import Recording
 from ghc_gym.experiments.report import write_report
 from ghc_gym.experiments.switching import SwitchingExperiment
 from ghc_gym.experiments.timing import TimingExperiment
+from ghc_gym.machine import machine_info
+from ghc_gym.plotting import pyplot
 
 __all__ = ["EXPERIMENTS", "reproduce"]
 

@@ -21,8 +21,8 @@ from ghc_gym.controller.projector import generalized_projectors
 from ghc_gym.envs import KukaPrioritySwitchEnv
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings, jerk_integral, schedule_command, steady_state
-from ghc_gym.experiments.plotting import PRESET_LABEL, mark_phases, plot_alphas, plot_errors, pyplot, save
 from ghc_gym.experiments.recording import Progress, Recording, record
+from ghc_gym.plotting import PRESET_LABEL, mark_phases, plot_alphas, plot_errors, pyplot, save
 from ghc_gym.robots import get_robot
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule
 

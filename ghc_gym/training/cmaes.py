@@ -25,6 +25,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.machine import limit_threads
+
 __all__ = ["CMAESSettings", "PriorityProfile", "ProfilePolicy", "run_cmaes"]
 
 
@@ -154,8 +156,6 @@ def _make_env(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | 
 
 
 def _init_worker(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | None) -> None:
-    from ghc_gym.training.train import limit_threads
-
     limit_threads()
     _WORKER["env"] = _make_env(env_id, env_kwargs, max_episode_steps)
 

@@ -78,7 +78,7 @@ def plot_learning_curves(log_folder: str | Path, out: str | Path | None = None) 
     Returns:
         The PNG files written.
     """
-    from ghc_gym.experiments.plotting import pyplot, save
+    from ghc_gym.plotting import pyplot, save
 
     plt = pyplot()
     out_dir = Path(out) if out is not None else Path(log_folder)

@@ -28,6 +28,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
 from ghc_gym.training.policies import load_policies
 
@@ -150,7 +151,7 @@ def _unit(name: str) -> str:
 
 def plot_episode(series: dict[str, np.ndarray], task_names: Sequence[str], title: str, path: Path) -> None:
     """Figure of one episode: the priorities over time and the task errors."""
-    from ghc_gym.experiments.plotting import pyplot, save
+    from ghc_gym.plotting import pyplot, save
 
     plt = pyplot()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -332,8 +333,6 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ghc-gym evaluate`` from parsed arguments."""
-    from ghc_gym.training.train import limit_threads
-
     limit_threads()
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")

@@ -10,13 +10,13 @@ settings), ``tb/`` (tensorboard), ``checkpoints/``, ``best_model.zip`` and ``eva
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ghc_gym.machine import limit_threads
+from ghc_gym.training.cmaes import CMAESSettings, run_cmaes
 from ghc_gym.training.config import (
     ALGOS,
     RUN_KEYS,
@@ -28,24 +28,7 @@ from ghc_gym.training.config import (
     parse_overrides,
 )
 
-__all__ = ["add_train_arguments", "algo_class", "limit_threads", "main", "read_run_config", "train"]
-
-#: Variables pinning BLAS and OpenMP pools to one thread (small matrices: threads only add overhead).
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
-
-
-def limit_threads() -> None:
-    """Pin BLAS, OpenMP and torch to one thread in this process (and the processes it starts)."""
-    for name in THREAD_VARIABLES:
-        os.environ.setdefault(name, "1")
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
-    except ImportError:  # pragma: no cover - the variables above still apply to new processes
-        pass
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
+__all__ = ["add_train_arguments", "algo_class", "main", "read_run_config", "train"]
 
 
 def algo_class(algo: str) -> Any:
@@ -232,8 +215,6 @@ def train(config: dict[str, Any], log_folder: str | Path) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(config, run_dir)
     if config["algo"] == "cmaes":
-        from ghc_gym.training.cmaes import CMAESSettings, run_cmaes
-
         settings = CMAESSettings(**config["hyperparams"])
         summary = run_cmaes(
             config["env_id"],

@@ -1,12 +1,32 @@
-"""The description of the machine a benchmark or reproduction run came from (stored with its results)."""
+"""The machine a run is on: its description (stored with results) and one-thread BLAS pools."""
 
 from __future__ import annotations
 
 import importlib.metadata
 import os
 import platform
+import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+__all__ = ["THREAD_VARIABLES", "limit_threads", "machine_info"]
+
+#: Variables pinning BLAS and OpenMP pools to one thread (small matrices: threads only add overhead).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+
+
+def limit_threads() -> None:
+    """Pin BLAS, OpenMP and torch to one thread in this process (and the processes it starts)."""
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover - the variables above still apply to new processes
+        pass
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
 
 
 def machine_info(packages: Sequence[str]) -> dict:
