@@ -205,7 +205,9 @@ class KukaPrioritySwitchEnv(GHCEnv):
         targets = self._draw_targets(rng)
         sizes = self._settable_targets()
         if "targets" in options and options["targets"] is None:
-            raise TypeError("options['targets'] must be a dict of targets by name (leave it out for none), got None")
+            raise TypeError(
+                "options['targets'] must be a dict of targets by name (leave it out for none), got None"
+            )
         given = check_mapping("options['targets']", options.pop("targets", None), sizes)
         targets.update({k: check_vector(f"options['targets'][{k!r}]", v, sizes[k]) for k, v in given.items()})
         self._ee_task.set_target(targets["ee"])
