@@ -180,6 +180,53 @@ def engine_speedups(rows: list[dict], solver: str) -> list[dict]:
     return out
 
 
+#: The custom-task row's target: KUKA, posture + 1 built-in frame task + 1 task of one's own.
+CUSTOM_TARGET_MS = 0.060
+
+
+def custom_task_rows(args, hold: int, solvers: list[str]) -> list[dict]:
+    """KUKA, all limits, posture + one built-in position task + a user's copy of it (a plain Task).
+
+    On the compiled engine the user's task runs in Python on the engine's kinematics; beside it the
+    same set-up with two built-in tasks (compiled) and on the reference engine.
+    """
+    if "kuka" not in args.robots or "ghc" not in args.controllers or "all" not in args.limits:
+        return []
+    robot = ROBOT_BUILDERS["kuka"]()
+    ticks = min(args.ticks, 200) if args.quick else args.ticks
+    out = []
+    print(
+        "\nGHC, KUKA, posture + 2 Cartesian tasks, all limits: a task of one's own (plain Task) vs built-in"
+    )
+    print(HEADER)
+    configs = [("compiled", None, 0), ("compiled", None, 1)]
+    configs += [("reference", solvers[0], 1)] if solvers and "reference" in args.engines else []
+    for engine, solver, n_custom in configs:
+        r = run_config(
+            robot,
+            "ghc",
+            solver,
+            "all",
+            2,
+            ticks,
+            args.warmup,
+            hold,
+            args.seed + 2000,
+            engine=engine,
+            custom_tasks=n_custom,
+        )
+        out.append(r)
+        print(row_text(r) + f"   custom tasks: {n_custom}", flush=True)
+    mine = next(r for r in out if r["engine"] == "compiled" and r["custom_tasks"] == 1)
+    if "median_ms" in mine:
+        verdict = "reached" if mine["median_ms"] <= CUSTOM_TARGET_MS else "NOT reached"
+        print(
+            f"custom task on the compiled core: median {1e3 * mine['median_ms']:.1f} us "
+            f"(target <= {1e3 * CUSTOM_TARGET_MS:.0f} us: {verdict})"
+        )
+    return out
+
+
 def csv(text: str) -> list[str]:
     return [s.strip() for s in text.split(",") if s.strip()]
 
@@ -254,6 +301,7 @@ def main() -> None:
                             )
                             rows.append(r)
                             print(row_text(r), flush=True)
+    custom = custom_task_rows(args, hold, solvers)
     paper = paper_comparison(rows, [COMPILED_SOLVER, *solvers])
     speedups = engine_speedups(rows, solvers[0]) if solvers else []
     if speedups:
@@ -336,6 +384,7 @@ def main() -> None:
                 "paper_reference": PAPER,
                 "paper_comparison": paper,
                 "engine_speedups": speedups,
+                "custom_task": custom,
                 "ghc_over_hqp_kuka_3_tasks_all_limits": ratios,
                 "machine": machine_info(PACKAGES),
                 "wall_time_s": wall,

@@ -29,7 +29,7 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
                    std::tuple<bool, bool, bool> enabled, std::vector<double> settings) {
   std::vector<ghc_engine::TaskSpec> specs;
   for (const auto& [kind, frame, dim, axes, constants, offset] : tasks) {
-    if (kind < 0 || kind > 5) throw std::invalid_argument("unknown task kind");
+    if (kind < 0 || kind > 6) throw std::invalid_argument("unknown task kind");
     ghc_engine::TaskSpec t;
     t.kind = static_cast<ghc_engine::TaskKind>(kind);
     t.frame = frame;
@@ -128,6 +128,22 @@ NB_MODULE(_engine, m) {
           },
           "q"_a, "v"_a, "alpha"_a, "params"_a, "contact_torque"_a.none(), "out"_a,
           "One tick; returns the status code and fills `out` (see `layout`).")
+      .def(
+          "kinematics",
+          [](GHCTick& self, Vector q, Vector v, MutableVector out) {
+            const int n = self.nv();
+            if (q.shape(0) != static_cast<size_t>(n) || v.shape(0) != static_cast<size_t>(n)) {
+              throw std::invalid_argument("q and v must have one entry per joint");
+            }
+            if (out.shape(0) != static_cast<size_t>(self.kinematics_size())) {
+              throw std::invalid_argument("out must have kinematics_size entries");
+            }
+            self.kinematics(to_vector(q), to_vector(v), out.data());
+          },
+          "q"_a, "v"_a, "out"_a,
+          "M, h and the tracked frames' kinematics at (q, v) into `out`; the next compute at the "
+          "same state reuses them.")
+      .def_prop_ro("kinematics_size", &GHCTick::kinematics_size)
       .def_prop_ro("layout",
                    [](const GHCTick& self) {
                      const auto& l = self.layout();

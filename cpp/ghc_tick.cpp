@@ -24,6 +24,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 // Number of parameters of a task kind (targets, measurements, integrator state).
 int n_params(const TaskSpec& t, int n) {
   switch (t.kind) {
+    case TaskKind::kExternal: return t.dim * n + 2 * t.dim;  // J (row-major), y, error
     case TaskKind::kFramePosition: return 9;
     case TaskKind::kFrameOrientation: return 15;
     case TaskKind::kPosture: return n;
@@ -60,7 +61,8 @@ GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_id
   m_ = 0;
   int offset = 0;
   for (auto& t : tasks_) {
-    if (t.kind != TaskKind::kPosture && (t.frame < 0 || t.frame >= dynamics_.n_frames())) {
+    const bool framed = t.kind != TaskKind::kPosture && t.kind != TaskKind::kExternal;
+    if (framed && (t.frame < 0 || t.frame >= dynamics_.n_frames())) {
       throw std::invalid_argument("task frame index out of range");
     }
     if (t.kind == TaskKind::kPosture && t.dim != n_) {
@@ -119,6 +121,15 @@ void GHCTick::task_terms(double* params) {
     const double* k = t.constants.data();
     double* p = params + t.offset;
     switch (t.kind) {
+      case TaskKind::kExternal: {
+        // params: the task's Jacobian (dim x n, row-major), y = xdd^d - Jdot v (dim), error (dim),
+        // computed in Python from kinematics() at this state.
+        jacobian_.middleRows(row, t.dim) =
+            Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p, t.dim, n_);
+        target_.segment(row, t.dim) = Eigen::Map<const VectorXd>(p + t.dim * n_, t.dim);
+        error_.segment(row, t.dim) = Eigen::Map<const VectorXd>(p + t.dim * n_ + t.dim, t.dim);
+        break;
+      }
       case TaskKind::kFramePosition: {
         // constants: kp, kd; params: target (3), velocity (3), acceleration (3).
         const FrameKinematics& f = dynamics_.frames[t.frame];
@@ -413,16 +424,51 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   return TickStatus::kOptimal;
 }
 
+void GHCTick::kinematics(const VectorXd& q, const VectorXd& v, double* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  q_ = q;
+  v_ = v;
+  dynamics_.compute(q, v);
+  llt_mass_.compute(dynamics_.mass_matrix);
+  kinematics_ready_ = true;
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<RowMajor> mass(out, n_, n_);
+  mass = dynamics_.mass_matrix;
+  double* at = out + n_ * n_;
+  Eigen::Map<VectorXd> bias(at, n_);
+  bias = dynamics_.bias;
+  at += n_;
+  for (const FrameKinematics& f : dynamics_.frames) {
+    Eigen::Map<Eigen::Vector3d> position(at);
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> rotation(at + 3);
+    Eigen::Map<RowMajor> jacobian(at + 12, 6, n_);
+    Eigen::Map<Vector6d> jdot_v(at + 12 + 6 * n_), velocity(at + 18 + 6 * n_);
+    position = f.position;
+    rotation = f.rotation;
+    jacobian = f.jacobian;
+    jdot_v = f.jdot_v;
+    velocity = f.velocity;
+    at += 24 + 6 * n_;
+  }
+  kinematics_time_ = seconds_since(t0);
+}
+
 TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
                             const double* contact_torque, double* out) {
   using clock = std::chrono::steady_clock;
   const int nt = n_tasks();
   const auto t0 = clock::now();
-  q_ = q;
-  v_ = v;
-  dynamics_.compute(q, v);
-  llt_mass_.compute(dynamics_.mass_matrix);
-  const double t_dynamics = seconds_since(t0);
+  double t_dynamics = 0.0;
+  if (kinematics_ready_ && q == q_ && v == v_) {
+    t_dynamics = kinematics_time_;  // computed by kinematics() for the Python tasks
+  } else {
+    q_ = q;
+    v_ = v;
+    dynamics_.compute(q, v);
+    llt_mass_.compute(dynamics_.mass_matrix);
+    t_dynamics = seconds_since(t0);
+  }
+  kinematics_ready_ = false;
   const auto t1 = clock::now();
   task_terms(params);
   saturate_targets();

@@ -22,6 +22,7 @@ enum class TaskKind : int {
   kForce = 3,
   kHybridForcePosition = 4,
   kDistance = 5,
+  kExternal = 6,  // a task without a compiled law: its rows come computed in the parameters
 };
 
 /// What stays fixed for a task; its targets come each tick in the parameter vector.
@@ -82,6 +83,13 @@ class GHCTick {
   TickStatus compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
                      const double* contact_torque, double* out);
 
+  /// Computes the dynamics and the tracked frames' kinematics of (q, v) and writes them to `out`
+  /// (`kinematics_size()` entries: M row-major, h, then per frame position, rotation row-major,
+  /// jacobian row-major (6 x n), jdot_v, velocity). The next `compute` at the same (q, v) reuses
+  /// them: the tasks without a compiled law are evaluated in between, from these values.
+  void kinematics(const VectorXd& q, const VectorXd& v, double* out);
+  int kinematics_size() const { return n_ * n_ + n_ + dynamics_.n_frames() * (3 + 9 + 6 * n_ + 12); }
+
   const OutputLayout& layout() const { return layout_; }
   int nv() const { return n_; }
   int n_tasks() const { return static_cast<int>(tasks_.size()); }
@@ -130,6 +138,8 @@ class GHCTick {
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig_;
   bool factor_is_cholesky_ = true;
   double qp_time_ = 0.0;
+  bool kinematics_ready_ = false;  // dynamics_ holds (q_, v_) from kinematics()
+  double kinematics_time_ = 0.0;
   double rank_cut_ = 0.0;
   DualActiveSetSolver qp_;
 };

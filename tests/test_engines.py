@@ -299,9 +299,7 @@ def test_auto_engine_and_reasons():
             return TaskTerms(np.ones((1, 7)), np.zeros(1), np.zeros(1), np.zeros(1))
 
     custom = make_controller("ghc", model, [MyTask(), PostureTask("posture", np.zeros(7))], lim)
-    assert custom.engine == "reference" and "MyTask" in custom.engine_reason
-    with pytest.raises(ValueError, match="engine='compiled'.*MyTask"):
-        make_controller("ghc", model, [MyTask(), PostureTask("posture", np.zeros(7))], lim, engine="compiled")
+    assert custom.engine == "compiled" and custom.engine_reason == ""  # its terms run in Python
     with pytest.raises(ValueError, match="engine='compiled'.*'piqp'"):
         make_controller("ghc", model, tasks(), lim, engine="compiled", solver="piqp")
     with pytest.raises(ValueError, match="takes no options.*max_iter"):

@@ -8,16 +8,20 @@ algorithms as the reference engine (Pinocchio's C++ API for the dynamics, the ta
 accelerations eliminated in closed form (see :mod:`ghc_gym.controller.ghc`) by a dense dual
 active-set method (Goldfarb and Idnani, 1983): an exact solution, no iteration tolerance.
 
-Supported: :class:`~ghc_gym.controller.ghc.GHCController` with the built-in tasks (their own
-classes, not subclasses), any :class:`~ghc_gym.controller.limits.JointLimits`, and the solver
-``"dual_active_set"``. Everything else runs on the reference engine.
+Supported: :class:`~ghc_gym.controller.ghc.GHCController` with any tasks, any
+:class:`~ghc_gym.controller.limits.JointLimits`, and the solver ``"dual_active_set"``. The built-in
+tasks (their own classes) have compiled laws; any other :class:`~ghc_gym.controller.tasks.Task`
+(a subclass of a built-in one included) runs its own ``terms`` in Python, on the kinematics the
+engine computed for the tick (``GHCTick.kinematics``: no second Pinocchio pass), and hands its
+Jacobian, drift and desired acceleration back; projectors and QP stay compiled. Everything else
+runs on the reference engine.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -25,6 +29,7 @@ import numpy as np
 from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
 from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
+from ghc_gym.controller.model import FrameState, RobotState
 from ghc_gym.controller.qp import QuadraticProblem
 from ghc_gym.controller.tasks import (
     ForceTask,
@@ -81,8 +86,6 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
     if _engine is None:
         return _IMPORT_ERROR
     for task in controller.tasks:
-        if type(task) not in _KIND:
-            return f"task {task.name!r} is a {type(task).__name__}, not one of the built-in tasks"
         frame = getattr(task, "frame", None)
         if frame is not None and frame not in controller.model.frame_names:
             return f"task {task.name!r} tracks frame {frame!r}, which the model does not track"
@@ -94,8 +97,14 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
     return ""
 
 
+#: The engine's kind of a task without a compiled law (its rows come in the parameters).
+_EXTERNAL = 6
+
+
 def _spec(task: Task, frames: Sequence[str]) -> tuple[int, int, int, list[int], list[float]]:
-    """``(kind, frame index, dim, axes, constants)`` of a built-in task (see cpp/ghc_tick.cpp)."""
+    """``(kind, frame index, dim, axes, constants)`` of a task (see cpp/ghc_tick.cpp)."""
+    if type(task) not in _KIND:
+        return _EXTERNAL, -1, task.dim, [], []
     kind = _KIND[type(task)]
     frame = frames.index(task.frame) if kind != 2 else -1
     if isinstance(task, FramePositionTask):
@@ -133,6 +142,48 @@ _PIECES: dict[type, Callable[[Any], tuple[np.ndarray, ...]]] = {
 _PARAM_SIZE = {0: 9, 1: 15, 3: 3, 4: 7, 5: 6}
 
 
+def _placeholder(size: int) -> Callable[[Task], tuple[np.ndarray]]:
+    """The parameter piece of a task without a compiled law: ``size`` zeros."""
+    zeros = np.zeros(size)
+    return lambda task: (zeros,)
+
+
+def _frozen(cls: type, **fields: Any) -> Any:
+    """An instance of the frozen dataclass ``cls`` with ``fields`` (no per-field ``__setattr__``)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
+class _Frames(Mapping):
+    """The tracked frames of one tick's kinematics buffer, by name; each built on first access."""
+
+    def __init__(self, buf: np.ndarray, offsets: dict[str, int], n: int) -> None:
+        self._buf, self._offsets, self._n = buf, offsets, n
+        self._built: dict[str, FrameState] = {}
+
+    def __getitem__(self, name: str) -> FrameState:
+        frame = self._built.get(name)
+        if frame is None:
+            at, n, buf = self._offsets[name], self._n, self._buf
+            j = at + 12 + 6 * n
+            frame = self._built[name] = _frozen(
+                FrameState,
+                position=buf[at : at + 3],
+                rotation=buf[at + 3 : at + 12].reshape(3, 3),
+                jacobian=buf[at + 12 : j].reshape(6, n),
+                jdot_v=buf[j : j + 6],
+                velocity=buf[j + 6 : j + 12],
+            )
+        return frame
+
+    def __iter__(self):
+        return iter(self._offsets)
+
+    def __len__(self) -> int:
+        return len(self._offsets)
+
+
 class CompiledEngine:
     """One controller's compiled tick; pickles as its description (the C++ object is rebuilt).
 
@@ -165,6 +216,7 @@ class CompiledEngine:
         n = model.nv
         specs = []
         offset = 0
+        self._n = n
         self._integrators: list[tuple[Task, int]] = []  # (task, index of its integral)
         for task in ctrl.tasks:
             kind, frame, dim, axes, constants = _spec(task, frames)
@@ -173,12 +225,21 @@ class CompiledEngine:
                 self._integrators.append((task, offset + 2))
             elif kind == 4:
                 self._integrators.append((task.force, offset + 5))  # type: ignore[attr-defined]
-            offset += n if kind == 2 else _PARAM_SIZE[kind]
-        self._pieces = [(_PIECES[type(task)], task) for task in ctrl.tasks]
+            offset += n if kind == 2 else (dim * n + 2 * dim if kind == _EXTERNAL else _PARAM_SIZE[kind])
+        # A task without a compiled law holds the place of its rows (written per tick).
+        self._pieces = [
+            (_PIECES[type(t)], t) if type(t) in _KIND else (_placeholder(t.dim * n + 2 * t.dim), t)
+            for t in ctrl.tasks
+        ]
+        #: (task, offset of its parameters) of the tasks that run their own ``terms``.
+        self._external = [
+            (t, spec[5]) for t, spec in zip(ctrl.tasks, specs, strict=True) if spec[0] == _EXTERNAL
+        ]
         # Every task object whose gains and geometry the engine copied (a hybrid task's force task too).
         inner = [getattr(task, "force", None) for task in ctrl.tasks]
         self._watched = [*ctrl.tasks, *(t for t in inner if t is not None)]
         self._structure = self._structure_versions()
+        self._specs = specs
         limits = ctrl.limits
         empty = np.zeros(0)
         arrays = (
@@ -219,6 +280,8 @@ class CompiledEngine:
             "projectors": slice(layout["projectors"], layout["projectors"] + nt * n * n),
         }
         self._times = layout["times"]
+        self._kinematics = np.empty(self._tick.kinematics_size)
+        self._frame_offsets = {name: n * n + n + k * (24 + 6 * n) for k, name in enumerate(frames)}
         self._stats = layout["stats"]
         self._active = layout["active"]
         names = model.joint_names
@@ -242,8 +305,47 @@ class CompiledEngine:
         return QuadraticProblem(P=P, q=c, G=G if G.size else None, h=h if h.size else None)
 
     def parameters(self) -> np.ndarray:
-        """The tasks' current targets as the engine reads them, ``(n_params,)``."""
+        """The built-in tasks' targets as the engine reads them, ``(n_params,)``.
+
+        The rows of the tasks without a compiled law are written per tick by :meth:`compute`.
+        """
         return np.concatenate([a for pieces, task in self._pieces for a in pieces(task)])
+
+    def _state(self, q: np.ndarray, v: np.ndarray) -> RobotState:
+        """The :class:`RobotState` of ``(q, v)`` from the engine's kinematics.
+
+        Fresh arrays every tick (a task may keep what it is given); a frame's :class:`FrameState`
+        is built when a task asks for it.
+        """
+        n = self._n
+        buf = np.empty(self._kinematics.size)
+        self._tick.kinematics(q, v, buf)
+        return _frozen(
+            RobotState,
+            q=q,
+            v=v,
+            mass_matrix=buf[: n * n].reshape(n, n),
+            bias=buf[n * n : n * n + n],
+            frames=_Frames(buf, self._frame_offsets, n),
+        )
+
+    def _external_rows(self, q: np.ndarray, v: np.ndarray, params: np.ndarray) -> None:
+        """Evaluate the tasks without a compiled law and write their rows into ``params``.
+
+        Raises:
+            ValueError: a task returned a Jacobian of the wrong shape.
+        """
+        state = self._state(q, v)
+        n = self._n
+        dt = self._controller.dt
+        for task, offset in self._external:
+            terms = task.terms(state, dt)
+            m = task.dim
+            if terms.jacobian.shape != (m, n):
+                raise ValueError(f"task {task.name!r} returned a Jacobian of shape {terms.jacobian.shape}")
+            params[offset : offset + m * n] = terms.jacobian.reshape(-1)
+            params[offset + m * n : offset + m * n + m] = terms.desired_acceleration - terms.drift
+            params[offset + m * n + m : offset + m * n + 2 * m] = terms.error
 
     def compute(
         self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None
@@ -256,6 +358,8 @@ class CompiledEngine:
         if self._tick is None or self._structure_versions() != self._structure:
             self._build()  # first use, or a task's gains or geometry changed since the build
         params = self.parameters()
+        if self._external:
+            self._external_rows(q, v, params)
         out = np.empty(self._size)
         status = self._tick.compute(q, v, alpha, params, contact_torque, out)
         for task, index in self._integrators:

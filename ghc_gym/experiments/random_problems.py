@@ -49,6 +49,9 @@ from ghc_gym.controller import (
     PostureTask,
     QPSolveError,
     RobotModel,
+    RobotState,
+    Task,
+    TaskTerms,
     make_controller,
     parse_hierarchy,
 )
@@ -57,6 +60,7 @@ from ghc_gym.robots import get_robot
 __all__ = [
     "DT",
     "FALLBACK_DAMPING",
+    "PlainPositionTask",
     "ICUB_FRAMES",
     "KUKA_FRAMES",
     "LIMIT_CASES",
@@ -252,6 +256,28 @@ def target_schedule(
 
 
 # ---------------------------------------------------------------------------------------- closed loop
+class PlainPositionTask(Task):
+    """A user's own position task: :class:`FramePositionTask`'s law as a plain ``Task`` subclass.
+
+    The compiled engine has no law for it: it runs in Python on the engine's kinematics.
+    """
+
+    def __init__(self, name: str, frame: str, target: np.ndarray, kp: float = 30.0, kd: float = 20.0) -> None:
+        super().__init__(name, 3)
+        self.frame, self.kp, self.kd = frame, kp, kd
+        self.set_target(target)
+
+    def set_target(self, target: np.ndarray) -> None:
+        """Set the target position [m]."""
+        self.target = np.asarray(target, dtype=float)
+
+    def terms(self, state: RobotState, dt: float) -> TaskTerms:
+        """Jacobian, drift, desired acceleration and error of the frame's position."""
+        f = state.frame(self.frame)
+        err = self.target - f.position
+        return TaskTerms(f.jacobian[:3], f.jdot_v[:3], self.kp * err - self.kd * f.velocity[:3], err)
+
+
 def run_config(
     robot: Robot,
     controller: str,
@@ -264,6 +290,7 @@ def run_config(
     seed: int,
     progress: Callable[[int], None] | None = None,
     engine: str = "auto",
+    custom_tasks: int = 0,
 ) -> dict[str, Any]:
     """Closed loop of ``warmup + ticks`` ticks; returns the statistics of the timed ticks.
 
@@ -286,6 +313,8 @@ def run_config(
         progress: called with the number of ticks done since its last call, every
             :data:`PROGRESS_EVERY` ticks and with the remainder at the end (e.g. ``tqdm.update``).
         engine: the controller's engine (``"auto"``, ``"compiled"``, ``"reference"``).
+        custom_tasks: how many of the Cartesian tasks (the last ones) are :class:`PlainPositionTask`,
+            a user's copy of the position law written as a plain ``Task`` (no compiled law).
 
     Returns:
         JSON-serialisable statistics: the settings, failures, divergence resets, wall time, target
@@ -304,7 +333,9 @@ def run_config(
     n = sim_model.nv
     total = warmup + ticks
     schedule = target_schedule(robot, n_cart, -(-total // hold), seed)
-    tasks = [FramePositionTask(f, f, schedule[0][0][i]) for i, f in enumerate(robot.frames[:n_cart])]
+    kinds = [FramePositionTask] * (n_cart - custom_tasks) + [PlainPositionTask] * custom_tasks
+    frames = robot.frames[:n_cart]
+    tasks = [kind(f, f, schedule[0][0][i]) for i, (f, kind) in enumerate(zip(frames, kinds, strict=True))]
     tasks.append(PostureTask("posture", schedule[0][1]))
     limits = robot.limits if limit_case == "all" else None
     ctrl = make_controller(controller, model, tasks, limits, dt=DT, solver=solver, engine=engine)
@@ -376,6 +407,7 @@ def run_config(
     result: dict[str, Any] = {
         "robot": robot.name,
         "controller": controller,
+        "custom_tasks": custom_tasks,
         "engine": ctrl.engine,
         "solver": ctrl.solver,
         "limits": limit_case,
