@@ -32,18 +32,20 @@ if(NOT CMEEL_PREFIX)
                       "'${cmeel_prefixes}'")
 endif()
 find_library(PINOCCHIO_LIBRARY pinocchio_default PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
+# eiquadprog (the maintained Goldfarb-Idnani solver), from its wheel: the solver comparison links it.
+find_library(EIQUADPROG_LIBRARY eiquadprog PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH
              REQUIRED)
 message(STATUS "Pinocchio from ${CMEEL_PREFIX}")
 
 nanobind_add_module(_engine NB_STATIC NOMINSIZE
-  cpp/bindings.cpp cpp/ghc_tick.cpp cpp/dual_active_set.cpp cpp/dynamics.cpp)
+  cpp/bindings.cpp cpp/ghc_tick.cpp cpp/dual_active_set.cpp cpp/dynamics.cpp cpp/solver_comparison.cpp)
 target_include_directories(_engine SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 # The definitions Pinocchio's CMake package exports (boost's variant needs the larger MPL limits).
 target_compile_definitions(_engine PRIVATE
   BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30 BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS
   PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION EIGEN_MPL2_ONLY)
-target_link_libraries(_engine PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}")
+target_link_libraries(_engine PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}" "${EIQUADPROG_LIBRARY}")
 # At run time the libraries come from the installed `pin` wheel: ghc_gym imports pinocchio
 # before this module (the loader then reuses the loaded libraries); the relative run path finds
 # them in a plain site-packages install too.

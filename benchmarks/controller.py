@@ -50,23 +50,14 @@ import time
 from pathlib import Path
 
 from ghc_gym.controller import COMPILED_SOLVER, CONTROLLERS, available_solvers
-from ghc_gym.experiments.random_problems import (
-    DT,
-    ICUB_FRAMES,
-    KUKA_FRAMES,
-    LIMIT_CASES,
-    PAPER,
-    icub,
-    icub_urdf,
-    kuka,
-    run_config,
-)
+from ghc_gym.experiments.random_problems import DT, LIMIT_CASES, PAPER, run_config
 from ghc_gym.machine import machine_info
+from ghc_gym.robots import ICUB_FRAMES, KUKA_FRAMES, MODEL_ROBOTS, icub_urdf
 
 SOLVERS = ("piqp", "daqp", "quadprog", "proxqp")
 PACKAGES = ("numpy", "pin", "qpsolvers", "piqp", "daqp", "quadprog", "proxsuite", "scipy")
 KUKA_PRESET = "real"
-ROBOT_BUILDERS = {"kuka": lambda: kuka(KUKA_PRESET), "icub": icub}
+ROBOT_BUILDERS = MODEL_ROBOTS  # the KUKA under KUKA_PRESET
 MAX_CARTESIAN = {"kuka": len(KUKA_FRAMES), "icub": len(ICUB_FRAMES)}
 
 

@@ -1,4 +1,6 @@
-"""The action and state fuzz of ``tests/test_fuzz.py`` at a larger count, with its counts written out.
+"""The action and state fuzz of ``ghc_gym.experiments.fuzzing`` at a larger count, counts written out.
+
+The episode and its checks are those of ``tests/test_fuzz.py``.
 
 Random draws of (env, action mode, parametrisation, preset, start state, action pattern), each
 an episode of 25 control ticks checked as in the test (finite observation and reward, torques
@@ -18,15 +20,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from ghc_gym.machine import machine_info  # noqa: E402
-from tests.test_fuzz import ENV_IDS, Counts, fuzz_episode  # noqa: E402
+from ghc_gym.experiments.fuzzing import ENV_IDS, Counts, fuzz_episode
+from ghc_gym.machine import machine_info
 
 
 def main() -> None:

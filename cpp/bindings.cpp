@@ -7,6 +7,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "ghc_tick.hpp"
+#include "solver_comparison.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -93,6 +94,16 @@ NB_MODULE(_engine, m) {
       },
       "jacobian"_a, "alpha"_a, "task_dims"_a, "eps"_a,
       "The generalized projectors of the compiled engine (Algorithms 1 and 2), (nt, n, n).");
+  m.def(
+      "solve_recorded",
+      [](const std::string& solver, const Eigen::MatrixXd& P, const Eigen::VectorXd& c, const Eigen::MatrixXd& G,
+         const Eigen::VectorXd& h, int diagonal_tail, int tail_bounds_row, int repeats) {
+        const auto r = ghc_engine::solve_recorded(solver, P, c, G, h, diagonal_tail, tail_bounds_row, repeats);
+        return std::make_tuple(r.status, Eigen::VectorXd(r.x), r.seconds, r.n_active, r.iterations);
+      },
+      "solver"_a, "P"_a, "c"_a, "G"_a, "h"_a, "diagonal_tail"_a, "tail_bounds_row"_a, "repeats"_a,
+      "A recorded QP (minimise 1/2 x'Px + c'x, Gx <= h) solved by 'dual_active_set' or 'eiquadprog', "
+      "timed in C++: (status, x, median seconds over the repeats, active constraints, iterations).");
   nb::class_<GHCTick>(m, "GHCTick")
       .def("__init__", &make_tick, "model_text"_a, "frame_ids"_a, "tasks"_a, "has_limits"_a, "q_min"_a,
            "q_max"_a, "v_max"_a, "tau_max"_a, "braking_acceleration"_a, "enabled"_a, "settings"_a)

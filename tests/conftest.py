@@ -1,3 +1,4 @@
+import functools
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; OSMesa also works (see README)
@@ -14,3 +15,27 @@ settings.load_profile("ci")
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@functools.cache
+def opengl_unavailable() -> str:
+    """Why MuJoCo cannot render offscreen here ("" when it can)."""
+    import mujoco
+
+    try:
+        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
+        renderer.close()
+    except Exception as exc:  # noqa: BLE001 - any GL initialisation error means no backend
+        backend = os.environ.get("MUJOCO_GL")
+        return f"no OpenGL backend for MUJOCO_GL={backend!r} ({exc}); set MUJOCO_GL=egl or osmesa"
+    return ""
+
+
+@pytest.fixture
+def opengl():
+    """Skip a rendering test where no OpenGL backend is present, except under CI (CI=true fails it)."""
+    reason = opengl_unavailable()
+    if reason:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true runs the rendering tests: {reason}")
+        pytest.skip(reason)

@@ -157,6 +157,9 @@ def test_a_layer_of_ones_own_that_commands_torques_bypasses_the_controller(monke
     assert "tau[7]" in env.action_layer.table()
     with pytest.raises(ValueError, match="cannot command a hierarchy"):
         env.encode_action("1>2>3")
+    env.action_layer.torque = lambda q, v, bias: np.full(7, np.nan)
+    with pytest.raises(ValueError, match="must return 7 finite torques"):
+        env.step(action)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

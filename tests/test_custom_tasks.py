@@ -145,3 +145,67 @@ def test_a_task_keeps_what_it_was_given():
     ctrl.compute(SPEC.home + 0.3, np.zeros(7), parse_hierarchy("1>2", 2))
     np.testing.assert_array_equal(kept[0].frame("ee").position, first)  # not overwritten by the next tick
     assert not np.array_equal(kept[1].frame("ee").position, first)
+
+
+def test_the_joint_limit_task_keeps_its_margin_where_posture_pulls_past_it():
+    """Closed loop on the controller's own model (its accelerations integrated, semi-implicit
+    Euler, 1 kHz, 3 s; the datasheet limits): the posture target lies beyond joint 2's upper
+    limit. With the joint-limit task on top, joint 2 comes back to the margin (2 mm inside it after
+    3 s, still converging: 0.01 rad allowed); with it deleted, only the braking rows stop the joint,
+    at the limit itself."""
+    from ghc_gym.controller import JointLimitTask
+
+    lim = SPEC.limits("real")
+    model = SPEC.robot_model("real")
+    target = SPEC.home.copy()
+    target[1] = lim.q_max[1] + 0.3
+
+    def run(order):
+        tasks = [JointLimitTask("limits", lim, margin=0.2), PostureTask("posture", target)]
+        ctrl = make_controller("ghc", model, tasks, lim, engine="compiled")
+        q, v = SPEC.home.copy(), np.zeros(7)
+        for _ in range(3000):
+            qdd = ctrl.compute(q, v, parse_hierarchy(order, 2)).diagnostics.qdd
+            v = v + 0.001 * qdd
+            q = q + 0.001 * v
+        return q[1]
+
+    with_task, without = run("1>2"), run("2")
+    assert abs(with_task - (lim.q_max[1] - 0.2)) < 0.01
+    assert without > lim.q_max[1] - 0.1  # the margin was not kept without the task
+
+
+def test_the_joint_limit_task_checks_its_arguments():
+    from ghc_gym.controller import JointLimitTask
+
+    lim = SPEC.limits("paper")
+    with pytest.raises(ValueError, match="margin must be in"):
+        JointLimitTask("limits", lim, margin=5.0)
+    with pytest.raises(TypeError, match="limits must be a JointLimits"):
+        JointLimitTask("limits", "paper")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), order=st.sampled_from(["1>2>3", "2>1>3", "3>1>2", "1>3"]))
+def test_the_joint_limit_task_equals_on_both_engines(seed, order):
+    from ghc_gym.controller import JointLimitTask
+
+    rng = np.random.default_rng(seed)
+    lim = SPEC.limits("real")
+
+    def tasks():
+        return [
+            JointLimitTask("limits", lim, margin=0.3),
+            FramePositionTask("ee", "ee", [0.5, 0.2, 0.5]),
+            PostureTask("posture", np.zeros(7)),
+        ]
+
+    compiled, reference = controllers(tasks)
+    q = rng.uniform(0.8, 0.99, 7) * np.where(rng.random(7) < 0.5, lim.q_min, lim.q_max)  # near limits
+    v = rng.uniform(-1, 1, 7)
+    a, b = (
+        compiled.compute(q, v, parse_hierarchy(order, 3)),
+        reference.compute(q, v, parse_hierarchy(order, 3)),
+    )
+    np.testing.assert_allclose(a.tau, b.tau, atol=TAU_ATOL, rtol=TAU_RTOL)
+    assert a.diagnostics.task_errors[0] > 0.0

@@ -115,29 +115,20 @@ def assert_same(out_c, out_r, tau_max=None):
     np.testing.assert_allclose(dc.acceleration_errors, dr.acceleration_errors, rtol=1e-5, atol=1e-6)
 
 
-class Counter:
-    active = 0
-    deleted = 0
-    nonstrict = 0
-    contact = 0
-    infeasible = 0
-    total = 0
+#: The random problems' dimensions (the hypothesis strategies and the coverage check draw from them).
+DRAWS = {
+    "kind": ["position", "orientation", "force", "hybrid", "distance"],
+    "preset": ["paper", "real"],
+    "limits": [True, True, True, "no_torque", False],
+    "style": ["strict", "nonstrict", "binary"],
+    "v_scale": [0.0, 0.5, 1.0, 1.3],
+    "contact": [False, True],
+    "far": [False, False, False, True],
+}
 
 
-@settings(max_examples=520, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    kind=st.sampled_from(["position", "orientation", "force", "hybrid", "distance"]),
-    preset=st.sampled_from(["paper", "real"]),
-    limits=st.sampled_from([True, True, True, "no_torque", False]),
-    style=st.sampled_from(["strict", "nonstrict", "binary"]),
-    v_scale=st.sampled_from([0.0, 0.5, 1.0, 1.3]),
-    contact=st.booleans(),
-    far=st.sampled_from([False, False, False, True]),
-)
-def test_compiled_equals_reference_on_random_problems(
-    seed, kind, preset, limits, style, v_scale, contact, far
-):
+def problem(seed, kind, preset, limits, style, v_scale, contact, far):
+    """The controllers (both engines) and the inputs of one random problem."""
     rng = np.random.default_rng(seed)
     state = rng.bit_generator.state
 
@@ -156,29 +147,31 @@ def test_compiled_equals_reference_on_random_problems(
     args = ()
     if contact:
         args = (rng.normal(size=(3, 7)) * 0.3, rng.normal(size=3) * 5.0)
+    return compiled, reference, (q, v, alpha, *args)
+
+
+@settings(max_examples=520, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), **{name: st.sampled_from(values) for name, values in DRAWS.items()})
+def test_compiled_equals_reference_on_random_problems(
+    seed, kind, preset, limits, style, v_scale, contact, far
+):
+    compiled, reference, inputs = problem(seed, kind, preset, limits, style, v_scale, contact, far)
     try:
-        out_r = reference.compute(q, v, alpha, *args)
+        out_r = reference.compute(*inputs)
     except QPSolveError:
         # Infeasible: no task has P_i = I, so qdd is confined to a subspace where the torque
         # bounds cannot be met (or only at accelerations of numerically unbounded size, which
         # the compiled engine's torque check rejects). The compiled engine must fail too.
         with pytest.raises(QPSolveError):
-            compiled.compute(q, v, alpha, *args)
-        Counter.infeasible += 1
+            compiled.compute(*inputs)
         return
-    out_c = compiled.compute(q, v, alpha, *args)
+    out_c = compiled.compute(*inputs)
     assert_same(out_c, out_r)
     # The force integrators advanced alike.
     for tc, tr in zip(compiled.tasks, reference.tasks, strict=True):
-        for attr in ("integral",):
-            for a, b in ((tc, tr), (getattr(tc, "force", None), getattr(tr, "force", None))):
-                if a is not None and hasattr(a, attr):
-                    assert getattr(a, attr) == pytest.approx(getattr(b, attr), abs=1e-12)
-    Counter.total += 1
-    Counter.active += bool(out_r.diagnostics.active_limits)
-    Counter.deleted += bool(np.any(np.diag(alpha) > 0))
-    Counter.nonstrict += bool(np.any((alpha > 0) & (alpha < 1)))
-    Counter.contact += bool(contact)
+        for a, b in ((tc, tr), (getattr(tc, "force", None), getattr(tr, "force", None))):
+            if a is not None and hasattr(a, "integral"):
+                assert a.integral == pytest.approx(b.integral, abs=1e-12)
 
 
 def _rng(state):
@@ -188,13 +181,33 @@ def _rng(state):
 
 
 def test_random_problems_cover_the_cases():
-    """The draws above are not vacuous: limits active, deletion, non-strict alphas, contact."""
-    if Counter.total < 500:
-        pytest.skip("runs after the random-problem test in the same session")
-    assert Counter.active > 0.3 * Counter.total
-    assert Counter.deleted > 0.1 * Counter.total
-    assert Counter.nonstrict > 0.3 * Counter.total
-    assert Counter.contact > 0.3 * Counter.total
+    """The random problems are not vacuous: limits active, deletion, non-strict alphas, contact.
+
+    Draws 200 problems from the same dimensions as the equivalence test (uniformly, as hypothesis's
+    ``sampled_from`` draws before it shrinks) and counts them on the reference engine.
+    """
+    pick = np.random.default_rng(12345)
+    counts = dict(total=0, active=0, deleted=0, nonstrict=0, contact=0, infeasible=0)
+    for _ in range(200):
+        draw = {name: values[pick.integers(len(values))] for name, values in DRAWS.items()}
+        _, reference, inputs = problem(int(pick.integers(2**32)), **draw)
+        alpha = inputs[2]
+        counts["total"] += 1
+        try:
+            out = reference.compute(*inputs)
+        except QPSolveError:
+            counts["infeasible"] += 1
+            continue
+        counts["active"] += bool(out.diagnostics.active_limits)
+        counts["deleted"] += bool(np.any(np.diag(alpha) > 0))
+        counts["nonstrict"] += bool(np.any((alpha > 0) & (alpha < 1)))
+        counts["contact"] += len(inputs) > 3
+    n = counts["total"]
+    assert counts["active"] > 0.3 * n, counts
+    assert counts["deleted"] > 0.1 * n, counts
+    assert counts["nonstrict"] > 0.3 * n, counts
+    assert counts["contact"] > 0.3 * n, counts
+    assert counts["infeasible"] < 0.2 * n, counts
 
 
 def test_rank_deficient_stacks():

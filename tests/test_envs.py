@@ -221,18 +221,7 @@ def test_hierarchy_actions_trains_with_dqn(tmp_path):
     assert int(action) in (0, 1)
 
 
-def _gl_available():
-    try:
-        env = make("ghc_gym/KukaPrioritySwitch-v1", render_mode="rgb_array", width=64, height=48)
-        env.reset(seed=0)
-        env.render()
-        env.close()
-        return True
-    except Exception:  # noqa: BLE001 - any GL initialisation error means "no backend here"
-        return False
-
-
-@pytest.mark.skipif(not _gl_available(), reason="no OpenGL backend: set MUJOCO_GL=egl or MUJOCO_GL=osmesa")
+@pytest.mark.usefixtures("opengl")
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_rgb_array_rendering(env_id):
     env = make(env_id, render_mode="rgb_array", width=160, height=120)

@@ -200,19 +200,20 @@ def test_solver_options_are_checked_at_construction(solver, options, match):
 
 
 def test_task_with_wrong_jacobian_shape_is_named():
-    """A user's task with a wrong Jacobian is named (it runs on the reference engine)."""
+    """A user's task with a wrong Jacobian is named, on both engines."""
     from ghc_gym.controller import Task, TaskTerms
 
     class Broken(Task):
         def terms(self, state, dt):
             return TaskTerms(np.zeros((2, 6)), np.zeros(2), np.zeros(2), np.zeros(2))
 
-    tasks = three_tasks()
-    tasks.append(Broken("broken", 2))
-    ctrl = controller("ghc", tasks=tasks)
-    assert ctrl.engine == "reference"
-    with pytest.raises(ValueError, match="'broken' returned a Jacobian of shape"):
-        ctrl.compute(SPEC.home, np.zeros(7), parse_hierarchy("1>2>3>4", 4))
+    for engine in ("reference", "compiled"):
+        tasks = three_tasks()
+        tasks.append(Broken("broken", 2))
+        ctrl = controller("ghc", tasks=tasks, engine=engine)
+        assert ctrl.engine == engine
+        with pytest.raises(ValueError, match="'broken' returned a Jacobian of shape"):
+            ctrl.compute(SPEC.home, np.zeros(7), parse_hierarchy("1>2>3>4", 4))
 
 
 def test_make_controller_rejects_unknown_keywords():

@@ -7,6 +7,8 @@ import pytest
 import ghc_gym  # noqa: F401
 
 ENV_IDS = sorted(ghc_gym.envs.registration.ENV_SPECS)
+#: Every test here renders: skipped without an OpenGL backend, except under CI=true (see conftest).
+pytestmark = pytest.mark.usefixtures("opengl")
 
 
 def _frame(env_id, **kwargs):

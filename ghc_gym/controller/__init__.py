@@ -9,6 +9,7 @@ from ghc_gym.controller.compiled import COMPILED_SOLVER
 from ghc_gym.controller.errors import ControllerError, QPSolveError
 from ghc_gym.controller.ghc import GHCController
 from ghc_gym.controller.hqp import HQPController
+from ghc_gym.controller.limit_tasks import JointLimitTask
 from ghc_gym.controller.limits import JointLimits, next_velocity_bounds
 from ghc_gym.controller.model import FrameState, RobotModel, RobotState
 from ghc_gym.controller.priorities import (
@@ -84,6 +85,7 @@ __all__ = [
     "FrameState",
     "GHCController",
     "HQPController",
+    "JointLimitTask",
     "JointLimits",
     "PostureTask",
     "QPSolveError",

@@ -58,7 +58,7 @@ from ghc_gym.controller.qp import (
 )
 from ghc_gym.controller.tasks import Task, TaskTerms
 
-__all__ = ["ENGINES", "ControlDiagnostics", "ControlOutput", "Controller"]
+__all__ = ["ENGINES", "NUMERIC_SETTINGS", "ControlDiagnostics", "ControlOutput", "Controller"]
 
 #: The engines a controller can run on (see :class:`Controller`).
 ENGINES = ("auto", "compiled", "reference")
@@ -72,17 +72,16 @@ _TORQUE_TOL = 1e-4
 #: the Jacobians here (entries up to ~1, products up to ~1: a condition number of 1e12 at most).
 MIN_REGULARIZATION = 1e-12
 #: Settings checked again when assigned after construction, and those that cannot change.
-_SETTINGS = (
-    "limits",
-    "dt",
+#: The weights and tolerances, numbers all (the envs check the kind of these options too).
+NUMERIC_SETTINGS = (
     "regularization",
     "torque_regularization",
     "damping",
     "slack_weight",
     "eps",
     "max_task_acceleration",
-    "solver_options",
 )
+_SETTINGS = ("limits", "dt", *NUMERIC_SETTINGS, "solver_options")
 _FIXED = ("model", "tasks", "solver")
 #: Growth of the slack penalty with a velocity's excess over its bound (see
 #: :meth:`Controller._slack_weight`): set by the fuzz of ``tests/test_fuzz.py`` (at 1 the limits

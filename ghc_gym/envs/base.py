@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,15 +25,14 @@ from ghc_gym.controller import (
     COMPILED_SOLVER,
     CONTROLLERS,
     Controller,
-    QPSolveError,
     Task,
     available_solvers,
     make_controller,
-    parse_hierarchy,
 )
 from ghc_gym.envs.action_layers import ActionContext, ActionLayer, make_action_layer
-from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor
-from ghc_gym.envs.observation import OBS_BOUND, OBS_TIME_BOUND, ObsEntry, ObservationLayout
+from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor, StepRecord, controlled_torque
+from ghc_gym.envs.observation import OBS_TIME_BOUND, ObsEntry, ObservationLayout, TaskErrors, state_entries
+from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_state
 from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
 from ghc_gym.envs.state import capture_state, restore_state
 from ghc_gym.envs.validation import (
@@ -44,8 +42,6 @@ from ghc_gym.envs.validation import (
     check_int,
     check_mapping,
     check_real,
-    check_string,
-    check_vector,
 )
 from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
@@ -60,24 +56,6 @@ MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
 MAX_POLICY_PERIOD = 1.0
 #: Largest rendered frame side [px].
 MAX_FRAME_SIZE = 8192
-
-
-def _fmt(values: np.ndarray) -> str:
-    """A short printout of a joint vector."""
-    return np.array2string(np.asarray(values), precision=3, separator=", ")
-
-
-@dataclass
-class _StepRecord:
-    """What the control ticks of one env step report in ``info``."""
-
-    solve_time: float = 0.0
-    controller_time: float = 0.0
-    fallback_ticks: int = 0
-    active: set[str] = field(default_factory=set)
-    slack_max: float = 0.0
-    status: str = "optimal"
-    tau_ratio: float = 0.0
 
 
 class GHCEnv(gym.Env, EzPickle):
@@ -96,19 +74,15 @@ class GHCEnv(gym.Env, EzPickle):
         control_substeps: control ticks per env step (the policy acts every
             ``control_substeps * timestep`` seconds).
         timestep: simulation and control period [s].
-        action: the action layer (:mod:`ghc_gym.envs.action_layers`): ``"priorities"`` (the action
-            sets the priorities), ``"priority_rates"`` (their rates of change) or
-            ``"hierarchies"`` (a discrete choice among named hierarchies), or an
-            :class:`~ghc_gym.envs.action_layers.ActionLayer` subclass.
-        parametrization: ``"pairwise"`` (default) or ``"full"`` (see :mod:`ghc_gym.envs.actions`);
-            priority and rate layers only.
-        transition_time: duration [s] of the eq. 15 transition from the current priorities to a
-            newly commanded set (default 0: at once); priority and hierarchy layers only.
-        max_rate: the rate [1/s] that an action of +-1 means (default 2); rate layer only.
-        hierarchies: the hierarchy strings the hierarchy layer chooses among (default: every
-            strict order); hierarchy layer only.
-        action_mode: the ``-v1`` name of the priority layers: ``"alpha"`` for
-            ``action="priorities"``, ``"alpha_rate"`` for ``"priority_rates"``.
+        action: the action layer (:mod:`ghc_gym.envs.action_layers`): ``"priorities"``,
+            ``"priority_rates"``, ``"hierarchies"``, or an ``ActionLayer`` subclass.
+        parametrization: ``"pairwise"`` (default) or ``"full"``; priority and rate layers.
+        transition_time: eq. 15 transition [s] to a new command (default 0: at once); priority
+            and hierarchy layers.
+        max_rate: the rate [1/s] an action of +-1 means (default 2); rate layer.
+        hierarchies: the hierarchy layer's choices (default: every strict order).
+        action_mode: the ``-v1`` names: ``"alpha"`` = ``"priorities"``, ``"alpha_rate"`` =
+            ``"priority_rates"``.
         allow_deletion: whether the action can delete (deactivate) the deletable tasks.
         controller_options: extra keyword arguments of the controller (e.g. ``regularization``).
         report_timing: add ``solve_time`` and ``controller_time`` [s, summed over the step's ticks]
@@ -133,15 +107,10 @@ class GHCEnv(gym.Env, EzPickle):
     table): ``q``, ``v``, one ``error_<task>`` per task, the action layer's entries (``alpha``,
     the priority matrix), the env's own entries, and ``time`` (since the reset [s]).
 
-    **Failures and the penalty.** An episode ends before its time limit on a failure, truncated
-    (``truncated=True``): more than ``max_fallback_ticks`` consecutive QP failures, an unstable
-    simulation (MuJoCo's ``mjWARN_BADQACC``/``BADQVEL``/``BADQPOS`` counters, read after every
-    tick: MuJoCo then resets its data inside ``mj_step``; the state before that tick is put back
-    and returned) or a non-finite state; and terminated (``terminated=True``) on an unsafe joint
-    state or an env's own condition. Either way ``info["termination_reason"]`` says why and the
-    step's reward is :attr:`failure_penalty`, the lowest reward of one step times the episode's
-    step limit (:attr:`episode_limit`: the limit of the ``gymnasium.make`` time limit in force,
-    ``max_episode_steps`` included): ending early never pays more than carrying on to the limit.
+    **Failures and the penalty** (:mod:`~ghc_gym.envs.failures`): a failure (QP failures beyond
+    ``max_fallback_ticks``, an unstable simulation, a non-finite state) ends the episode as
+    truncated, an unsafe joint state or an env's own condition terminates it; either way
+    ``info["termination_reason"]`` says why and the step pays :attr:`failure_penalty`.
 
     **Versions.** ``-v1`` (current): the observation ends with the time since the reset [s]; an
     episode that ends before its limit pays :attr:`failure_penalty`; failures (QP failures beyond
@@ -150,12 +119,9 @@ class GHCEnv(gym.Env, EzPickle):
     ``-v0``: the same dynamics and rewards without the time in the observation, without the
     penalty, a non-finite state terminated, MuJoCo's own recovery went unnoticed.
 
-    **State.** :meth:`get_state` and :meth:`set_state` save and restore everything the next steps
-    depend on (bit-identical continuation); ``reset(options={"qpos": ..., "qvel": ...})`` chooses
-    the start state (checked for shape, finiteness and joint limits; the velocity may exceed its
-    bound). Pickling an env re-runs its constructor with the arguments it was built with
-    (EzPickle): the copy is a new env, not a saved state; use ``set_state`` on it to carry a
-    state over.
+    **State** (:mod:`~ghc_gym.envs.state`): :meth:`get_state` and :meth:`set_state` continue
+    bit-identically; ``reset(options={"qpos": ..., "qvel": ...})`` chooses the start state.
+    Pickling an env re-runs its constructor with the arguments it was built with (EzPickle).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -277,9 +243,8 @@ class GHCEnv(gym.Env, EzPickle):
         self.observation_space = gym.spaces.Box(*self.observation_layout.bounds(), dtype=np.float64)
 
         self._episode = 0
-        self._errors_key: tuple[int, float] | None = None
         self._refreshed_key: tuple[int, float] | None = None
-        self._errors: list[np.ndarray] = []
+        self._errors = TaskErrors(self.controller.model, self.tasks)
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
         self._viewer = None
 
@@ -374,37 +339,32 @@ class GHCEnv(gym.Env, EzPickle):
         names = {layer: mode for mode, layer in ACTION_MODES.items()}
         return names.get(self.action_layer.name, self.action_layer.name)
 
+    def _layer_attribute(self, name: str) -> Any:
+        """An attribute of the action layer, or AttributeError naming the layer."""
+        try:
+            return getattr(self.action_layer, name)
+        except AttributeError:
+            raise AttributeError(f"action={self.action_layer.name!r} has no {name}") from None
+
     @property
     def parametrization(self):
         """The priority parametrization of a priority or rate layer."""
-        try:
-            return self.action_layer.parametrization
-        except AttributeError:
-            raise AttributeError(
-                f"action={self.action_layer.name!r} has no priority parametrization"
-            ) from None
+        return self._layer_attribute("parametrization")
 
     @property
     def transition_time(self) -> float:
         """Duration [s] of the eq. 15 transition to a new command (priority and hierarchy layers)."""
-        try:
-            return self.action_layer.transition_time
-        except AttributeError:
-            raise AttributeError(f"action={self.action_layer.name!r} has no transition_time") from None
+        return self._layer_attribute("transition_time")
 
     @transition_time.setter
     def transition_time(self, value: float) -> None:
-        if not hasattr(self.action_layer, "transition_time"):
-            raise AttributeError(f"action={self.action_layer.name!r} has no transition_time")
+        self._layer_attribute("transition_time")
         self.action_layer.transition_time = value
 
     @property
     def max_rate(self) -> float:
         """The rate [1/s] an action of +-1 means (rate layer)."""
-        try:
-            return self.action_layer.max_rate
-        except AttributeError:
-            raise AttributeError(f"action={self.action_layer.name!r} has no max_rate") from None
+        return self._layer_attribute("max_rate")
 
     @property
     def episode_limit(self) -> int:
@@ -451,7 +411,7 @@ class GHCEnv(gym.Env, EzPickle):
             check_int("seed", seed, low=0)
         options = check_mapping("options", options)
         super().reset(seed=seed)
-        q_start, v_start = self._start_state(options)
+        q_start, v_start = start_state(options, self.sim.limits)
         self.controller.reset()
         q0, alpha0 = self._reset_episode(self.np_random, options)
         self.sim.reset(q0 if q_start is None else q_start, v_start)
@@ -469,18 +429,21 @@ class GHCEnv(gym.Env, EzPickle):
     def step(self, action: Any):
         """Apply the action for ``control_substeps`` control ticks (see the module docstring)."""
         layer = self.action_layer
-        clipped = layer.command(action, self.sim.data.time)
+        data = self.sim.data
+        clipped = layer.command(action, data.time)
         self._start_step()
-        record = _StepRecord()
+        record = StepRecord()
         failure = ""
+        priorities = layer.priorities if layer.drives_controller else None
+        checked_step = self.failures.checked_step
         for _ in range(self.control_substeps):
-            alpha = layer.priorities(self.sim.data.time) if layer.drives_controller else None
+            alpha = priorities(data.time) if priorities is not None else None
             self._refresh()
             tau, failure = self._tick_torque(alpha, record)
             if failure:
                 break
             record.tau_ratio = max(record.tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
-            failure = self.failures.checked_step(tau)
+            failure = checked_step(tau)
             if failure:
                 break
             self._after_tick()
@@ -537,39 +500,22 @@ class GHCEnv(gym.Env, EzPickle):
             self._viewer = None
 
     # ------------------------------------------------------------------ the tick
-    def _tick_torque(self, alpha: np.ndarray | None, record: _StepRecord) -> tuple[np.ndarray, str]:
+    def _tick_torque(self, alpha: np.ndarray | None, record: StepRecord) -> tuple[np.ndarray, str]:
         """The torque of one control tick, and why the episode ends ("" if it goes on)."""
-        if alpha is None:  # a layer that commands torques itself
-            return self.action_layer.torque(self.sim.q, self.sim.v, self.sim.bias), ""
-        contact = self._contact()
-        try:
-            out = self.controller.compute(
-                self.sim.q, self.sim.v, alpha, *(contact if contact is not None else (None, None))
-            )
-        except QPSolveError as exc:
-            if self.strict:
-                raise QPSolveError(
-                    f"{exc} (at t = {self.time:.6g} s; strict=True raises at the first QP failure)",
-                    exc.problem,
-                    exc.solution,
-                    exc.solver,
-                    exc.level,
-                ) from exc
-            record.status = f"failed: {exc}"
-            failure = self.failures.qp_failed()
-            if failure:
-                return self.sim.data.ctrl[self.sim._act], failure
-            record.fallback_ticks += 1
-            return self.failures.safe_torque(), ""
-        d = out.diagnostics
-        if d.status != "optimal" and not record.status.startswith("failed"):
-            record.status = d.status
-        record.solve_time += d.solve_time
-        record.controller_time += d.compute_time
-        record.active.update(d.active_limits)
-        record.slack_max = max(record.slack_max, *d.slack.tolist())
-        self.failures.fallback_run = 0
-        return out.tau, ""
+        sim = self.sim
+        if alpha is None:  # a layer that commands torques itself: checked, never NaN into MuJoCo
+            tau = np.asarray(self.action_layer.torque(sim.q, sim.v, sim.bias), dtype=float)
+            if tau.shape != (sim.n,) or not np.all(np.isfinite(tau)):
+                raise ValueError(
+                    f"action layer {self.action_layer.name!r} must return {sim.n} finite torques, got {tau!r}"
+                )
+            return tau, ""
+        tau, failure = controlled_torque(
+            self.controller, self.failures, sim.q, sim.v, alpha, self._contact(), record, self.strict
+        )
+        if failure:
+            return self.sim.data.ctrl[self.sim._act], failure
+        return tau, ""
 
     def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, str]:
         """``(reward, terms, terminated, reason)`` of a step; an early end pays the penalty."""
@@ -588,86 +534,22 @@ class GHCEnv(gym.Env, EzPickle):
             terms = {"failure": reward}
         return reward, terms, terminated, reason
 
-    # ------------------------------------------------------------------ hierarchies at reset
+    # ------------------------------------------------------------------ reset options
     def _reset_hierarchy(
         self, options: dict[str, Any], default: str, known: tuple[str, ...] = ()
     ) -> np.ndarray:
-        """The priorities at reset: ``options["hierarchy"]`` or ``default``.
-
-        Every other key of ``options`` must have been consumed (popped) by the caller already;
-        ``known`` names them for the error message.
-
-        Raises:
-            ValueError: unknown reset options remain, or the hierarchy is invalid.
-        """
-        unknown = sorted(k for k in options if k != "hierarchy")
-        if unknown:
-            names = ", ".join((*known, "hierarchy", "qpos", "qvel"))
-            raise ValueError(f"unknown reset options {unknown}; known: {names}")
-        if "hierarchy" in options:
-            return self._check_hierarchy("options['hierarchy']", options.pop("hierarchy"))
-        return self._check_hierarchy("initial_hierarchy", default)
+        """The priorities at reset (:func:`~ghc_gym.envs.reset_options.reset_hierarchy`)."""
+        return reset_hierarchy(options, default, self.task_names, self._deletable, known)
 
     def _check_hierarchy(self, name: str, value: Any) -> np.ndarray:
-        """The priority matrix of a hierarchy string, which must keep every non-deletable task.
-
-        Raises:
-            TypeError: ``value`` is not a string.
-            ValueError: bad syntax, or it deletes a task that the action cannot delete (posture
-                never; with ``allow_deletion=False`` none).
-        """
-        check_string(name, value, "a hierarchy string such as '1>2>3'")
-        nt = len(self.tasks)
-        try:
-            alpha = parse_hierarchy(value, nt)
-        except ValueError as exc:
-            raise ValueError(f"{name} must be a hierarchy of tasks 1..{nt}, got {value!r}: {exc}") from None
-        deleted = [self.task_names[k] for k in range(nt) if alpha[k, k] > 0.0 and not self._deletable[k]]
-        if deleted:
-            deletable = [self.task_names[k] for k in range(nt) if self._deletable[k]]
-            raise ValueError(
-                f"{name} must name every task that cannot be deleted (posture never is; deletable "
-                f"here: {deletable}), got {value!r}, which deletes {deleted}"
-            )
-        return alpha
-
-    def _start_state(self, options: dict[str, Any]) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """``options["qpos"]`` and ``options["qvel"]`` (popped), checked; None where not given."""
-        n = self.robot.n_joints
-        q_start = v_start = None
-        if options.get("qpos") is not None:
-            lim = self.sim.limits
-            q_start = check_vector("options['qpos']", options["qpos"], n, unit="rad")
-            outside = np.flatnonzero((q_start < lim.q_min) | (q_start > lim.q_max))
-            if outside.size:
-                raise ValueError(
-                    "options['qpos'] must lie within the joint limits "
-                    f"[{_fmt(lim.q_min)}, {_fmt(lim.q_max)}] rad; "
-                    f"joints {[int(j) + 1 for j in outside]} are outside: {_fmt(q_start)}"
-                )
-        if options.get("qvel") is not None:
-            v_start = check_vector("options['qvel']", options["qvel"], n, unit="rad/s")
-        options.pop("qpos", None), options.pop("qvel", None)
-        return q_start, v_start
+        """A hierarchy an episode may start from (:func:`~ghc_gym.envs.reset_options.check_hierarchy`)."""
+        return check_hierarchy(name, value, self.task_names, self._deletable)
 
     # ------------------------------------------------------------------ observation and errors
     def _base_entries(self) -> list[ObsEntry]:
         """Every observation entry, in order (see the class docstring)."""
-        n = self.robot.n_joints
         return [
-            ObsEntry("q", n, -2 * np.pi, 2 * np.pi, "joint positions", "rad"),
-            ObsEntry("v", n, -100.0, 100.0, "joint velocities", "rad/s"),
-            *(
-                ObsEntry(
-                    f"error_{t.name}",
-                    t.dim,
-                    -OBS_BOUND,
-                    OBS_BOUND,
-                    f"error of task ``{t.name}``",
-                    t.error_unit,
-                )
-                for t in self.tasks
-            ),
+            *state_entries(self.robot.n_joints, self.tasks),
             *self.action_layer.observation_entries(),
             *self._observation_entries(),
             ObsEntry("time", 1, 0.0, OBS_TIME_BOUND, "time since the reset", "s"),
@@ -686,18 +568,8 @@ class GHCEnv(gym.Env, EzPickle):
         )
 
     def _task_errors(self) -> list[np.ndarray]:
-        """Error vector of each task at the current state (computed once per state).
-
-        The observation, the reward and ``info`` all need them after a step: the dynamics are
-        evaluated once, and again only after the simulation has moved (or been reset).
-        """
-        key = (self._episode, self.sim.data.time)
-        if self._errors_key != key:
-            state = self.controller.model.compute(self.sim.q, self.sim.v)
-            # dt = 0: integrating tasks (force) do not advance their integrators here.
-            self._errors = [t.terms(state, 0.0).error for t in self.tasks]
-            self._errors_key = key
-        return self._errors
+        """Error vector of each task at the current state (computed once per state)."""
+        return self._errors.at((self._episode, self.sim.data.time), self.sim.q, self.sim.v)
 
     def _named_errors(self) -> dict[str, float]:
         return {

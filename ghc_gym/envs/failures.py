@@ -1,13 +1,27 @@
-"""What happens when a tick fails: the safe torque, MuJoCo's instabilities, unsafe states, the penalty."""
+"""What happens when a tick fails: the safe torque, MuJoCo's instabilities, unsafe states, the penalty.
+
+An episode ends before its time limit on a failure, truncated
+(``truncated=True``): more than ``max_fallback_ticks`` consecutive QP failures, an unstable
+simulation (MuJoCo's ``mjWARN_BADQACC``/``BADQVEL``/``BADQPOS`` counters, read after every
+tick: MuJoCo then resets its data inside ``mj_step``; the state before that tick is put back
+and returned) or a non-finite state; and terminated (``terminated=True``) on an unsafe joint
+state or an env's own condition. Either way ``info["termination_reason"]`` says why and the
+step's reward is ``GHCEnv.failure_penalty``, the lowest reward of one step times the episode's
+step limit (``GHCEnv.episode_limit``: the limit of the ``gymnasium.make`` time limit in force,
+``max_episode_steps`` included): ending early never pays more than carrying on to the limit.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+from ghc_gym.controller import Controller, QPSolveError
 
 if TYPE_CHECKING:
     from ghc_gym.envs.simulation import Simulation
@@ -19,6 +33,8 @@ __all__ = [
     "UNSAFE_VELOCITY_FACTOR",
     "UNSTABLE_WARNINGS",
     "FailureMonitor",
+    "StepRecord",
+    "controlled_torque",
 ]
 
 #: Joint damping of the safe torque applied when a QP fails, as a multiple of diag(M) [1/s].
@@ -122,3 +138,63 @@ class FailureMonitor:
         if over_v > 0.0:
             return True, "joint velocity far beyond its bound"
         return False, ""
+
+
+@dataclass
+class StepRecord:
+    """What the control ticks of one env step report in ``info``."""
+
+    solve_time: float = 0.0
+    controller_time: float = 0.0
+    fallback_ticks: int = 0
+    active: set[str] = field(default_factory=set)
+    slack_max: float = 0.0
+    status: str = "optimal"
+    tau_ratio: float = 0.0
+
+
+def controlled_torque(
+    controller: Controller,
+    failures: FailureMonitor,
+    q: np.ndarray,
+    v: np.ndarray,
+    alpha: np.ndarray,
+    contact: tuple[np.ndarray, np.ndarray] | None,
+    record: StepRecord,
+    strict: bool,
+) -> tuple[np.ndarray, str]:
+    """The controller's torque of one tick, the safe torque when its QP fails, or why the episode ends.
+
+    Returns:
+        ``(tau, "")``, or ``(tau, reason)`` when the failures went past ``max_fallback_ticks``
+        (``tau`` is then not to be applied).
+
+    Raises:
+        QPSolveError: the QP failed and ``strict`` is set (the message says when).
+    """
+    try:
+        out = controller.compute(q, v, alpha, *(contact if contact is not None else (None, None)))
+    except QPSolveError as exc:
+        if strict:
+            raise QPSolveError(
+                f"{exc} (at t = {failures.sim.time:.6g} s; strict=True raises at the first QP failure)",
+                exc.problem,
+                exc.solution,
+                exc.solver,
+                exc.level,
+            ) from exc
+        record.status = f"failed: {exc}"
+        failure = failures.qp_failed()
+        if failure:
+            return q, failure
+        record.fallback_ticks += 1
+        return failures.safe_torque(), ""
+    d = out.diagnostics
+    if d.status != "optimal" and not record.status.startswith("failed"):
+        record.status = d.status
+    record.solve_time += d.solve_time
+    record.controller_time += d.compute_time
+    record.active.update(d.active_limits)
+    record.slack_max = max(record.slack_max, *d.slack.tolist())
+    failures.fallback_run = 0
+    return out.tau, ""

@@ -74,9 +74,9 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
     =====  ==================  ================================  =====
     0-6    ``q``               joint positions                   rad
     7-13   ``v``               joint velocities                  rad/s
-    14-16  ``error_ee``        error of task ``ee``              m
-    17-19  ``error_elbow``     error of task ``elbow``           m
-    20-26  ``error_posture``   error of task ``posture``         rad
+    14-16  ``error_ee``        error of ``ee``                   m
+    17-19  ``error_elbow``     error of ``elbow``                m
+    20-26  ``error_posture``   error of ``posture``              rad
     27-35  ``alpha``           priority matrix alpha, row-major
     36-38  ``ee_target``       end-effector target               m
     39-41  ``elbow_target``    elbow target                      m

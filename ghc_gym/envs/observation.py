@@ -11,10 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["OBS_BOUND", "OBS_TIME_BOUND", "ObsEntry", "ObservationLayout"]
+from ghc_gym.controller import RobotModel, Task
+
+__all__ = ["OBS_BOUND", "OBS_TIME_BOUND", "ObsEntry", "ObservationLayout", "TaskErrors", "state_entries"]
 
 #: Bound of unbounded observation entries (errors [m, rad], targets [m], forces [N]).
 OBS_BOUND = 1e3
@@ -106,3 +109,44 @@ class ObservationLayout:
         rule = "  ".join("=" * w for w in widths)
         line = lambda r: "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()  # noqa: E731
         return "\n".join([rule, line(header), rule, *(line(r) for r in rows), rule])
+
+
+def state_entries(n_joints: int, tasks: Sequence[Task]) -> list[ObsEntry]:
+    """The entries every observation starts with: ``q``, ``v`` and one ``error_<task>`` per task.
+
+    Joints +-2 pi rad, velocities +-100 rad/s, errors +-OBS_BOUND.
+    """
+    return [
+        ObsEntry("q", n_joints, -2 * np.pi, 2 * np.pi, "joint positions", "rad"),
+        ObsEntry("v", n_joints, -100.0, 100.0, "joint velocities", "rad/s"),
+        *(
+            ObsEntry(f"error_{t.name}", t.dim, -OBS_BOUND, OBS_BOUND, f"error of ``{t.name}``", t.error_unit)
+            for t in tasks
+        ),
+    ]
+
+
+class TaskErrors:
+    """The tasks' error vectors at a state, computed once per state.
+
+    The observation, the reward and ``info`` all need them after a step: the dynamics are
+    evaluated once, and again only after the simulation has moved (or been reset).
+
+    Args:
+        model: the controller's robot model.
+        tasks: the tasks.
+    """
+
+    def __init__(self, model: RobotModel, tasks: Sequence[Task]) -> None:
+        self._model, self._tasks = model, list(tasks)
+        self._key: Any = None
+        self._errors: list[np.ndarray] = []
+
+    def at(self, key: Any, q: np.ndarray, v: np.ndarray) -> list[np.ndarray]:
+        """The errors at ``(q, v)``; ``key`` names the state (the same key: the cached errors)."""
+        if key != self._key:
+            state = self._model.compute(q, v)
+            # dt = 0: integrating tasks (force) do not advance their integrators here.
+            self._errors = [t.terms(state, 0.0).error for t in self._tasks]
+            self._key = key
+        return self._errors

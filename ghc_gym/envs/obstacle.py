@@ -55,9 +55,9 @@ class KukaObstacleEnv(GHCEnv):
     =====  =====================  ================================  =====
     0-6    ``q``                  joint positions                   rad
     7-13   ``v``                  joint velocities                  rad/s
-    14     ``error_avoid``        error of task ``avoid``           m
-    15-17  ``error_ee``           error of task ``ee``              m
-    18-24  ``error_posture``      error of task ``posture``         rad
+    14     ``error_avoid``        error of ``avoid``                m
+    15-17  ``error_ee``           error of ``ee``                   m
+    18-24  ``error_posture``      error of ``posture``              rad
     25-33  ``alpha``              priority matrix alpha, row-major
     34-36  ``ee_target``          end-effector target               m
     37-39  ``obstacle_position``  obstacle centre                   m

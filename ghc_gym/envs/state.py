@@ -1,4 +1,12 @@
-"""Saving and restoring an env's state: :meth:`get_state` and :meth:`set_state`."""
+"""Saving and restoring an env's state: ``get_state`` and ``set_state``.
+
+``GHCEnv.get_state`` and ``GHCEnv.set_state`` save and restore everything the next steps
+depend on (bit-identical continuation); ``reset(options={"qpos": ..., "qvel": ...})`` chooses
+the start state (checked for shape, finiteness and joint limits; the velocity may exceed its
+bound). Pickling an env re-runs its constructor with the arguments it was built with
+(EzPickle): the copy is a new env, not a saved state; use ``set_state`` on it to carry a
+state over.
+"""
 
 from __future__ import annotations
 

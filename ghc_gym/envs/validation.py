@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from ghc_gym.controller.base import NUMERIC_SETTINGS
+
 __all__ = [
     "check_controller_options",
     "check_bool",
@@ -222,15 +224,7 @@ def check_mapping(
 
 
 #: Controller options of the env's controllers that are numbers (their ranges are checked there).
-_NUMERIC_CONTROLLER_OPTIONS = (
-    "regularization",
-    "torque_regularization",
-    "damping",
-    "slack_weight",
-    "eps",
-    "max_task_acceleration",
-    "weight_ratio",
-)
+_NUMERIC_CONTROLLER_OPTIONS = (*NUMERIC_SETTINGS, "weight_ratio")
 
 
 def check_controller_options(controller: str, options: Any) -> dict[str, Any]:

@@ -26,18 +26,16 @@ threads only add synchronisation (on the 32-DoF iCub two threads made a GHC tick
 on a 2-core machine). This module does not set them: that is the caller's (script's) business.
 
 Example:
-    >>> from ghc_gym.experiments.random_problems import kuka, run_config
+    >>> from ghc_gym.experiments.random_problems import run_config
+    >>> from ghc_gym.robots import kuka
     >>> r = run_config(kuka("paper"), "ghc", "piqp", "eom", 2, ticks=50, warmup=5, hold=25, seed=0)
     >>> r["mean_ms"]  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-import sysconfig
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -45,33 +43,25 @@ import pinocchio as pin
 
 from ghc_gym.controller import (
     FramePositionTask,
-    JointLimits,
     PostureTask,
     QPSolveError,
-    RobotModel,
     RobotState,
     Task,
     TaskTerms,
     make_controller,
     parse_hierarchy,
 )
-from ghc_gym.robots import get_robot
+from ghc_gym.robots import ModelRobot
 
 __all__ = [
     "DT",
     "FALLBACK_DAMPING",
-    "PlainPositionTask",
-    "ICUB_FRAMES",
-    "KUKA_FRAMES",
     "LIMIT_CASES",
     "MAX_SPEED",
     "PAPER",
     "PHASES",
     "PROGRESS_EVERY",
-    "Robot",
-    "icub",
-    "icub_urdf",
-    "kuka",
+    "PlainPositionTask",
     "run_config",
     "target_schedule",
 ]
@@ -86,10 +76,6 @@ FALLBACK_DAMPING = 10.0
 MAX_SPEED = 50.0
 #: Phases of ``diagnostics.phase_times`` reported (plus ``"rest"``, compute time minus the phases).
 PHASES = ("dynamics", "tasks", "projectors", "assembly", "solve")
-#: KUKA Cartesian frames, in task (priority) order.
-KUKA_FRAMES = ("ee", "elbow", "link6", "link3")
-#: iCub Cartesian frames, in task (priority) order.
-ICUB_FRAMES = ("r_hand", "l_hand", "head", "r_foot", "l_foot", "chest")
 #: Ticks between two calls of the progress callback of :func:`run_config`.
 PROGRESS_EVERY = 100
 #: Section 7 / Fig. 12 of the paper: GHC, constraint (13b) only, a posture task plus 3-D Cartesian
@@ -103,125 +89,9 @@ PAPER: dict[str, Any] = {
 }
 
 
-@dataclass
-class Robot:
-    """A robot of the random problems: its Pinocchio model, limits, start posture and task frames.
-
-    Attributes:
-        name: identifier (``"kuka"``, ``"icub"``).
-        label: human-readable name.
-        pin_model: Pinocchio model (with its gravity), used both by the controller and the simulation.
-        limits: joint limits (also used for the ``"all"`` limit case and the fallback torque clipping).
-        q0: ``(n,)`` start posture [rad].
-        frames: Cartesian task frames, in task (priority) order.
-        cartesian_range: half-width [rad] per joint, around ``q0``, of the postures defining the
-            Cartesian targets.
-        preset: the limit preset (``"paper"``, ``"real"``) for the KUKA, None for the iCub.
-    """
-
-    name: str
-    label: str
-    pin_model: pin.Model
-    limits: JointLimits
-    q0: np.ndarray
-    frames: tuple[str, ...]
-    cartesian_range: float
-    preset: str | None = None
-
-    def robot_model(self, n_cart: int) -> RobotModel:
-        """A RobotModel tracking only the frames of the first ``n_cart`` Cartesian tasks.
-
-        Args:
-            n_cart: number of Cartesian tasks.
-
-        Returns:
-            The controller's model of the robot.
-        """
-        return RobotModel(self.pin_model, frames=self.frames[:n_cart])
-
-
-def kuka(preset: str = "real") -> Robot:
-    """The KUKA LWR 4+ (7 DoF) of ``ghc_gym.robots``, starting from its ``home`` posture.
-
-    Args:
-        preset: ``"real"`` (gravity, datasheet limits) or ``"paper"`` (no gravity, the paper's
-            1.2 rad/s and 1.5 N m bounds).
-
-    Returns:
-        The robot, with the frames :data:`KUKA_FRAMES`.
-    """
-    spec = get_robot("kuka_lwr4")
-    model = spec.robot_model(preset, frames=KUKA_FRAMES)
-    return Robot(
-        name="kuka",
-        label="KUKA LWR 4+ (7 DoF)",
-        pin_model=model.model,
-        limits=spec.limits(preset),
-        q0=spec.home.copy(),
-        frames=KUKA_FRAMES,
-        cartesian_range=0.1,
-        preset=preset,
-    )
-
-
-def icub_urdf() -> Path:
-    """The iCub URDF of example-robot-data, next to the installed Pinocchio.
-
-    Returns:
-        Path of ``icub_description/robots/icub.urdf``.
-
-    Raises:
-        FileNotFoundError: example-robot-data is not installed.
-    """
-    candidates = [Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"]
-    candidates += [p for p in Path(pin.__file__).resolve().parents if p.name == "cmeel.prefix"]
-    for prefix in candidates:
-        path = prefix / "share" / "example-robot-data" / "robots" / "icub_description" / "robots"
-        path = path / "icub.urdf"
-        if path.is_file():
-            return path
-    raise FileNotFoundError("icub.urdf of example-robot-data not found; pip install example-robot-data")
-
-
-def icub() -> Robot:
-    """The fixed-base iCub (32 DoF, gravity -9.81 z) of example-robot-data, from mid-range joints.
-
-    The URDF limits are sanitised: a joint without a finite, non-empty position range gets +-pi, a
-    missing (non-finite or zero) velocity limit 5 rad/s, a missing torque limit 50 N m. With
-    example-robot-data 6.0 none of these replacements is triggered; note that its velocity limits are
-    a uniform 100 rad/s placeholder (kept), so only the torque and braking-distance rows can bind, and
-    that its wrist torque limits are small (0.45-0.65 N m). Braking deceleration: 10 rad/s^2.
-
-    Returns:
-        The robot, with the frames :data:`ICUB_FRAMES`.
-
-    Raises:
-        FileNotFoundError: example-robot-data is not installed.
-    """
-    model = pin.buildModelFromUrdf(str(icub_urdf()))  # fixed base, nq = nv = 32, gravity -9.81 z
-    lo = np.array(model.lowerPositionLimit, dtype=float)
-    hi = np.array(model.upperPositionLimit, dtype=float)
-    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo))
-    lo[bad], hi[bad] = -np.pi, np.pi
-    v_max = np.array(model.velocityLimit, dtype=float)
-    v_max[~np.isfinite(v_max) | (v_max <= 0)] = 5.0
-    tau_max = np.array(model.effortLimit, dtype=float)
-    tau_max[~np.isfinite(tau_max) | (tau_max <= 0)] = 50.0
-    limits = JointLimits(q_min=lo, q_max=hi, v_max=v_max, tau_max=tau_max, braking_acceleration=10.0)
-    return Robot(
-        name="icub",
-        label="iCub fixed base (32 DoF)",
-        pin_model=model,
-        limits=limits,
-        q0=0.5 * (lo + hi),
-        frames=ICUB_FRAMES,
-        cartesian_range=0.1,
-    )
-
-
 # ---------------------------------------------------------------------------------------- targets
 def target_schedule(
-    robot: Robot, n_cart: int, n_segments: int, seed: int
+    robot: ModelRobot, n_cart: int, n_segments: int, seed: int
 ) -> list[tuple[list[np.ndarray], np.ndarray]]:
     """Per segment: the Cartesian targets (one per frame) and the posture target.
 
@@ -279,7 +149,7 @@ class PlainPositionTask(Task):
 
 
 def run_config(
-    robot: Robot,
+    robot: ModelRobot,
     controller: str,
     solver: str,
     limit_case: str,
@@ -300,7 +170,7 @@ def run_config(
     :data:`MAX_SPEED` is reset to the start posture (a divergence reset).
 
     Args:
-        robot: the robot (:func:`kuka`, :func:`icub`).
+        robot: the robot (:func:`ghc_gym.robots.kuka`, :func:`ghc_gym.robots.icub`).
         controller: controller name (``"ghc"``, ``"hqp"``, ``"weighted"``).
         solver: QP solver name (``"piqp"``, ``"daqp"``, ...).
         limit_case: ``"all"`` (torque, velocity and braking-distance rows) or ``"eom"`` (equation of

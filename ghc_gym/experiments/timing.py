@@ -18,9 +18,10 @@ import numpy as np
 from ghc_gym.controller import DEFAULT_SOLVER
 from ghc_gym.experiments.base import Check, Experiment
 from ghc_gym.experiments.common import Job, Settings
-from ghc_gym.experiments.random_problems import ICUB_FRAMES, KUKA_FRAMES, PAPER, icub, kuka, run_config
+from ghc_gym.experiments.random_problems import PAPER, run_config
 from ghc_gym.experiments.recording import Progress
 from ghc_gym.plotting import PRESET_LABEL, pyplot, save
+from ghc_gym.robots import ICUB_FRAMES, KUKA_FRAMES, icub, kuka
 
 __all__ = ["TimingExperiment"]
 
