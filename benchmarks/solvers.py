@@ -11,9 +11,11 @@ QP the tick solved (``CompiledEngine.last_problem``: minimise 1/2 x'Px + c'x sub
 * ``eiquadprog``: the stack-of-tasks' Goldfarb-Idnani solver (``EiquadprogFast``, the one TSID
   uses), linked from its package, timed in C++ in the same call;
 * ``daqp``: the dual active-set solver of Arnström et al., from its Python package, timed by its
-  own C clock (``info["solve_time"]``; setup excluded).
+  own C clock (``info["setup_time"] + info["solve_time"]``: its setup factorises P, which the
+  other two do inside their solve).
 
-Reported: time per solve (median, p99) by number of active constraints, failures (a status other
+Reported: time per solve (median, p99) by number of active limit rows (torque and velocity rows;
+the slacks' own bounds not counted), failures (a status other
 than optimal), and agreement with the own solver (largest difference of the solutions, relative
 difference of the objectives). The rule: keep the own solver only if it is at least 20 % faster
 in median and in p99 than the best library, with no failures; otherwise use the library.
@@ -41,7 +43,7 @@ from ghc_gym.controller import _engine
 from ghc_gym.envs.registration import ENV_CLASSES
 from ghc_gym.machine import machine_info
 
-BUCKETS = ((0, 0), (1, 2), (3, 5), (6, 10), (11, 10**6))
+BUCKETS = ((0, 0), (1, 2), (3, 5), (6, 10**6))
 #: The own solver is kept only if it beats the best library by this share in median and p99.
 KEEP_MARGIN = 0.20
 
@@ -110,7 +112,7 @@ def solve_all(problems: list[dict], repeats: int) -> dict[str, list[dict]]:
             status, x, seconds, n_active, iterations = _engine.solve_recorded(
                 name, p["P"], p["c"], p["G"], p["h"], p["tail"], p["tail_row"], repeats
             )
-            results[name].append({"ok": status == 0, "s": seconds, "active": n_active, "x": x})
+            results[name].append({"ok": status == 0, "s": seconds, "x": x})
         if daqp is not None:
             times = []
             for _ in range(repeats):
@@ -127,9 +129,18 @@ def objective(p: dict, x: np.ndarray) -> float:
     return float(0.5 * x @ p["P"] @ x + p["c"] @ x)
 
 
+def active_limit_rows(p: dict, x: np.ndarray) -> int:
+    """Limit rows (torque, velocity) active at ``x``; the slacks' own bounds are not counted."""
+    rows = p["tail_row"] if p["tail_row"] >= 0 else p["h"].size
+    if rows == 0:
+        return 0
+    G, h = p["G"][:rows], p["h"][:rows]
+    return int(np.sum(G @ x >= h - 1e-9 * np.maximum(1.0, np.abs(h))))
+
+
 def summarize(problems: list[dict], results: dict[str, list[dict]]) -> dict:
     own = results["dual_active_set"]
-    active = np.array([r["active"] for r in own])
+    active = np.array([active_limit_rows(p, r["x"]) for p, r in zip(problems, own, strict=True)])
     table = []
     for name, rows in results.items():
         ok = np.array([r["ok"] for r in rows])
@@ -200,7 +211,7 @@ def main() -> None:
     results = solve_all(problems, args.repeats)
     summary = summarize(problems, results)
     print(f"{len(problems)} recorded QPs ({args.repeats} cold solves each, median kept), times in us")
-    print(f"{'solver':16} {'fail':>5} {'median':>8} {'p99':>8} | by active constraints: median / p99 (count)")
+    print(f"{'solver':16} {'fail':>5} {'median':>8} {'p99':>8} | by active limit rows: median / p99 (count)")
     for t in summary["table"]:
         buckets = "  ".join(
             f"{k}: {v['median_us']:.2f}/{v['p99_us']:.2f} ({v['problems']})"
