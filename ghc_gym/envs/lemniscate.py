@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,7 @@ def lemniscate(
     """
     w = 2 * np.pi / period
     s = w * t
-    sn, cs = np.sin(s), np.cos(s)
+    sn, cs = math.sin(s), math.cos(s)  # floats: a tenth of numpy scalars' cost, the same values
     den = 1.0 + sn * sn
     y, z = cs / den, sn * cs / den
     # Derivatives with respect to s (closed form), then the chain rule.

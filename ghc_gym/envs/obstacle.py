@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -132,6 +133,8 @@ class KukaObstacleEnv(GHCEnv):
         self._axis = np.array([0.0, 1.0, 0.0])
         self._phase = 0.0
         self._collisions = 0  # control ticks of the current step with the tool inside the sphere
+        self._draw = 0  # counts the obstacle motions drawn or restored (keys the motion cache)
+        self._motion: tuple | None = None
         super().__init__(**kwargs)
         self._mocap = self.sim.model.body("obstacle").mocapid[0]
         self._check_hierarchy("initial_hierarchy", initial_hierarchy)
@@ -157,6 +160,7 @@ class KukaObstacleEnv(GHCEnv):
         self._axis = np.array(state["axis"], dtype=float)
         self._phase = float(state["phase"])
         self._collisions = int(state["collisions"])
+        self._draw += 1
 
     def _scene_builder(self):
         def build(spec: mujoco.MjSpec) -> None:
@@ -183,9 +187,16 @@ class KukaObstacleEnv(GHCEnv):
         t = self.time if t is None else t
         w = 2 * np.pi / self.period
         s = w * t + self._phase
-        return self._center + self.amplitude * np.sin(s) * self._axis, self.amplitude * w * np.cos(
+        return self._center + self.amplitude * math.sin(s) * self._axis, self.amplitude * w * math.cos(
             s
         ) * self._axis
+
+    def _obstacle_now(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`obstacle_state` now, computed once per simulated instant (not to be modified)."""
+        key = (self.sim.data.time, self._draw)
+        if self._motion is None or self._motion[0] != key:
+            self._motion = (key, *self.obstacle_state(key[0]))
+        return self._motion[1], self._motion[2]
 
     def scripted_hierarchy(self, observation: np.ndarray | None = None, near: float = 0.25) -> str:
         """The rule of a good schedule: avoidance on top when the obstacle is within ``near`` [m].
@@ -203,6 +214,7 @@ class KukaObstacleEnv(GHCEnv):
 
     def _reset_episode(self, rng: np.random.Generator, options: dict[str, Any]):
         alpha0 = self._reset_hierarchy(options, self.initial_hierarchy)
+        self._draw += 1
         if self.obstacle_mode == "random":
             self._center = rng.uniform([0.35, -0.2, 0.45], [0.55, 0.2, 0.65])
             angle = rng.uniform(0, np.pi)
@@ -218,13 +230,13 @@ class KukaObstacleEnv(GHCEnv):
         return q0, alpha0
 
     def _before_tick(self) -> None:
-        p, v = self.obstacle_state()
+        p, v = self._obstacle_now()
         self.sim.data.mocap_pos[self._mocap] = p
         self._avoid_task.set_obstacle(p, v)
 
     def _distance(self) -> float:
-        p, _ = self.obstacle_state()
-        return float(np.linalg.norm(self.sim.site_position(self.robot.ee_site) - p))
+        d = self.sim.site_position(self.robot.ee_site) - self._obstacle_now()[0]
+        return math.sqrt(float(d.dot(d)))
 
     def _start_step(self) -> None:
         self._collisions = 0
