@@ -49,7 +49,7 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
     limits.braking_acceleration = to_vector(braking_acceleration);
     std::tie(limits.position, limits.velocity, limits.torque) = enabled;
   }
-  if (settings.size() != 7) throw std::invalid_argument("settings must have 7 entries");
+  if (settings.size() != 11) throw std::invalid_argument("settings must have 11 entries");
   ghc_engine::Settings s;
   s.dt = settings[0];
   s.regularization = settings[1];
@@ -58,6 +58,10 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
   s.slack_weight = settings[4];
   s.eps = settings[5];
   s.max_task_acceleration = settings[6];
+  s.active_tol = settings[7];
+  s.torque_tol = settings[8];
+  s.torque_rel_tol = settings[9];
+  s.penalty_growth = settings[10];
   return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids,
                             std::move(specs), has_limits, std::move(limits), s);
 }

@@ -11,11 +11,6 @@ namespace ghc_engine {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Same constants as ghc_gym/controller/base.py.
-constexpr double kActiveTol = 1e-6;
-constexpr double kTorqueTol = 1e-4;
-// Growth of the slack penalty with the velocity excess (Controller._slack_weight).
-constexpr double kPenaltyGrowth = 10.0;
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -207,12 +202,13 @@ void GHCTick::task_terms(double* params) {
         break;
       }
       case TaskKind::kDistance: {
-        // constants: safe distance, kp, kd; params: obstacle position (3), velocity (3).
+        // constants: safe distance, kp, kd, the distance below which the direction is up;
+        // params: obstacle position (3), velocity (3).
         const FrameKinematics& f = dynamics_.frames[t.frame];
         const Eigen::Map<const Eigen::Vector3d> obstacle(p), obstacle_velocity(p + 3);
         const Eigen::Vector3d rel = f.position - obstacle;
         const double d = rel.norm();
-        const Eigen::Vector3d u = d > 1e-9 ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
+        const Eigen::Vector3d u = d > k[3] ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
         jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
         const double drift = u.dot(f.jdot_v.head<3>());
         const double d_dot = u.dot(f.velocity.head<3>() - obstacle_velocity);
@@ -374,7 +370,7 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
       if (std::isfinite(upper_[j])) excess = std::max(excess, v[j] - upper_[j]);
       if (std::isfinite(lower_[j])) excess = std::max(excess, lower_[j] - v[j]);
     }
-    const double scale = std::max(1.0, kPenaltyGrowth * excess / dt / settings_.max_task_acceleration);
+    const double scale = std::max(1.0, settings_.penalty_growth * excess / dt / settings_.max_task_acceleration);
     c_.tail(ns).setConstant(settings_.slack_weight * scale);
     int finite = 0;
     for (int j = 0; j < n_; ++j) finite += (std::isfinite(upper_[j]) ? 1 : 0) + (std::isfinite(lower_[j]) ? 1 : 0);
@@ -498,7 +494,7 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   if (!tau.allFinite() || !qdd_.allFinite()) return TickStatus::kNonFinite;
   if (has_limits_ && limits_.torque) {
     const double excess = (tau.cwiseAbs() - limits_.tau_max).maxCoeff();
-    const double accepted = kTorqueTol + 1e-6 * limits_.tau_max.maxCoeff();
+    const double accepted = settings_.torque_tol + settings_.torque_rel_tol * limits_.tau_max.maxCoeff();
     if (excess > accepted) return TickStatus::kTorqueExcess;
     if (excess > 0.0) {  // clip the solver's excess and keep the equation of motion exact
       const VectorXd clipped = tau.cwiseMin(limits_.tau_max).cwiseMax(-limits_.tau_max);
@@ -543,20 +539,20 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   if (has_limits_) {
     if (limits_.torque) {
       for (int j = 0; j < n_; ++j) {
-        const double tol = kActiveTol * std::max(1.0, limits_.tau_max[j]);
+        const double tol = settings_.active_tol * std::max(1.0, limits_.tau_max[j]);
         if (tau[j] >= limits_.tau_max[j] - tol) active[count++] = j;
       }
       for (int j = 0; j < n_; ++j) {
-        const double tol = kActiveTol * std::max(1.0, limits_.tau_max[j]);
+        const double tol = settings_.active_tol * std::max(1.0, limits_.tau_max[j]);
         if (tau[j] <= tol - limits_.tau_max[j]) active[count++] = n_ + j;
       }
     }
     const VectorXd v_next = v + settings_.dt * qdd_;
     for (int j = 0; j < n_; ++j) {
-      if (v_next[j] >= upper_[j] - kActiveTol) active[count++] = (upper_is_position_[j] ? 3 : 2) * n_ + j;
+      if (v_next[j] >= upper_[j] - settings_.active_tol) active[count++] = (upper_is_position_[j] ? 3 : 2) * n_ + j;
     }
     for (int j = 0; j < n_; ++j) {
-      if (v_next[j] <= lower_[j] + kActiveTol) active[count++] = (lower_is_position_[j] ? 5 : 4) * n_ + j;
+      if (v_next[j] <= lower_[j] + settings_.active_tol) active[count++] = (lower_is_position_[j] ? 5 : 4) * n_ + j;
     }
   }
   stats[1] = count;

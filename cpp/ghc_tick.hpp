@@ -48,6 +48,11 @@ struct Settings {
   double slack_weight = 1e4;
   double eps = 1e-6;
   double max_task_acceleration = 300.0;  // bound on each task's RMS desired acceleration
+  // The rules shared with the reference engine (ghc_gym/controller/constants.py passes them).
+  double active_tol = 1e-6;       // a bound is active within this of it
+  double torque_tol = 1e-4;       // accepted excess over a torque bound [N m] ...
+  double torque_rel_tol = 1e-6;   // ... plus this share of the largest bound
+  double penalty_growth = 10.0;   // growth of the slack penalty with the velocity excess
 };
 
 /// Status of a tick; the numbers are shared with the Python side.

@@ -42,6 +42,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ghc_gym.controller import assembly
+from ghc_gym.controller.constants import ACTIVE_TOL, PENALTY_GROWTH, TORQUE_REL_TOL, TORQUE_TOL
 from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.limits import JointLimits, VelocityBounds, next_velocity_bounds
@@ -63,11 +64,6 @@ __all__ = ["ENGINES", "NUMERIC_SETTINGS", "ControlDiagnostics", "ControlOutput",
 #: The engines a controller can run on (see :class:`Controller`).
 ENGINES = ("auto", "compiled", "reference")
 
-#: A bound counts as active within this distance of it [rad/s; N m times max(1, tau_max)].
-_ACTIVE_TOL = 1e-6
-#: Excess over a torque bound accepted from a solver and clipped away, per QP solved [N m]
-#: (covers HQP's cascade margin).
-_TORQUE_TOL = 1e-4
 #: Smallest ``regularization``: below it ``J^T J + w_r I`` is singular in double precision for
 #: the Jacobians here (entries up to ~1, products up to ~1: a condition number of 1e12 at most).
 MIN_REGULARIZATION = 1e-12
@@ -83,10 +79,6 @@ NUMERIC_SETTINGS = (
 )
 _SETTINGS = ("limits", "dt", *NUMERIC_SETTINGS, "solver_options")
 _FIXED = ("model", "tasks", "solver")
-#: Growth of the slack penalty with a velocity's excess over its bound (see
-#: :meth:`Controller._slack_weight`): set by the fuzz of ``tests/test_fuzz.py`` (at 1 the limits
-#: gave way in 1 of ~20,000 fuzzed ticks where braking was possible, at 10 in none).
-_PENALTY_GROWTH = 10.0
 
 
 class _Tick:
@@ -382,7 +374,7 @@ class Controller(ABC):
             # may remain.
             tau_max = self.limits.tau_max
             excess = float(np.max(np.abs(tau) - tau_max))
-            if excess > _TORQUE_TOL * n_qp + 1e-6 * float(np.max(tau_max)):
+            if excess > TORQUE_TOL * n_qp + TORQUE_REL_TOL * float(np.max(tau_max)):
                 raise QPSolveError(
                     f"solver {self.solver!r} returned torques {excess:.3g} N m past their bounds",
                     None,
@@ -541,7 +533,7 @@ class Controller(ABC):
         with np.errstate(invalid="ignore"):
             over = np.concatenate([v - b.upper, b.lower - v])
         excess = float(np.max(over[np.isfinite(over)], initial=0.0))
-        return self.slack_weight * max(1.0, _PENALTY_GROWTH * excess / self.dt / self.max_task_acceleration)
+        return self.slack_weight * max(1.0, PENALTY_GROWTH * excess / self.dt / self.max_task_acceleration)
 
     def _run(self, problem: QuadraticProblem, level: int = 0) -> QPResult:
         """Solve with the controller's backend and options; count a retry."""
@@ -558,13 +550,13 @@ class Controller(ABC):
         names = self.model.joint_names
         active: list[str] = []
         if limits.torque:
-            tol = _ACTIVE_TOL * np.maximum(1.0, limits.tau_max)
+            tol = ACTIVE_TOL * np.maximum(1.0, limits.tau_max)
             active += [f"tau_max[{names[j]}]" for j in np.flatnonzero(tau >= limits.tau_max - tol)]
             active += [f"tau_min[{names[j]}]" for j in np.flatnonzero(tau <= tol - limits.tau_max)]
         v_next = tick.state.v + self.dt * qdd
         b = tick.bounds
-        for j in np.flatnonzero(v_next >= b.upper - _ACTIVE_TOL):
+        for j in np.flatnonzero(v_next >= b.upper - ACTIVE_TOL):
             active.append(f"{'q_max' if b.upper_is_position[j] else 'v_max'}[{names[j]}]")
-        for j in np.flatnonzero(v_next <= b.lower + _ACTIVE_TOL):
+        for j in np.flatnonzero(v_next <= b.lower + ACTIVE_TOL):
             active.append(f"{'q_min' if b.lower_is_position[j] else 'v_min'}[{names[j]}]")
         return tuple(active)

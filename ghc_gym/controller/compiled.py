@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ghc_gym.controller.constants import ACTIVE_TOL, MIN_DISTANCE, PENALTY_GROWTH, TORQUE_REL_TOL, TORQUE_TOL
 from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
 from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
@@ -117,7 +118,7 @@ def _spec(task: Task, frames: Sequence[str]) -> tuple[int, int, int, list[int], 
         constants = [*task.axes.reshape(-1).tolist(), task.kp, task.kd, *_force_constants(task.force)]
         return kind, frame, 3, [], constants
     assert isinstance(task, DistanceTask)
-    return kind, frame, 1, [], [task.safe_distance, task.kp, task.kd]
+    return kind, frame, 1, [], [task.safe_distance, task.kp, task.kd, MIN_DISTANCE]
 
 
 def _force_constants(task: ForceTask) -> list[float]:
@@ -256,6 +257,10 @@ class CompiledEngine:
             ctrl.slack_weight,
             ctrl.eps,
             ctrl.max_task_acceleration,
+            ACTIVE_TOL,
+            TORQUE_TOL,
+            TORQUE_REL_TOL,
+            PENALTY_GROWTH,
         ]
         frame_ids = [model._frame_ids[name] for name in frames]
         self._tick = _engine.GHCTick(

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ghc_gym.controller.constants import MIN_DISTANCE
 from ghc_gym.controller.model import RobotState
 from ghc_gym.controller.tasks import STATIC_GAINS, ForceTask, Task, TaskTerms, _gain, _vector
 
@@ -161,7 +162,7 @@ class DistanceTask(Task):
         f = state.frame(self.frame)
         rel = f.position - self.obstacle
         d = float(np.linalg.norm(rel))
-        n = rel / d if d > 1e-9 else np.array([0.0, 0.0, 1.0])
+        n = rel / d if d > MIN_DISTANCE else np.array([0.0, 0.0, 1.0])
         jac = (n @ f.jacobian[:3])[None, :]
         drift = np.array([n @ f.jdot_v[:3]])
         d_dot = float(n @ (f.velocity[:3] - self.obstacle_velocity))
