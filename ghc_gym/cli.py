@@ -128,6 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ghc-gym",
         description="Generalized hierarchical control of a simulated KUKA arm; task priorities as actions.",
     )
+    parser.add_argument(
+        "--debug", action="store_true", help="on an error, show the whole traceback instead of one line"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser(
         "demo",
@@ -222,11 +225,40 @@ def _curves(args: argparse.Namespace) -> int:
     return 0
 
 
+#: MuJoCo's words when no OpenGL backend could be loaded, and what to do about it.
+_NO_OPENGL = ("OpenGL platform library", "gladLoadGL", "EGL", "OSMesa")
+_OPENGL_HINT = (
+    "rendering needs an OpenGL backend: set MUJOCO_GL=egl (GPU or Mesa EGL) or MUJOCO_GL=osmesa "
+    "(after apt-get install libosmesa6)"
+)
+
+
+def error_line(exc: BaseException) -> str:
+    """The one line ``ghc-gym`` prints for an error: what went wrong and, where known, what to do."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if any(word in str(exc) for word in _NO_OPENGL):
+        return f"{_OPENGL_HINT} ({text})"
+    if isinstance(exc, FileNotFoundError | ValueError | TypeError | KeyError | RuntimeError):
+        return text
+    return f"{type(exc).__name__}: {text}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``ghc-gym``."""
+    """Entry point of ``ghc-gym``: an error is one line on stderr (``--debug`` for the traceback)."""
     args = build_parser().parse_args(argv)
     start = time.perf_counter()
-    code = args.func(args)
+    try:
+        code = args.func(args)
+    except KeyboardInterrupt:
+        print("ghc-gym: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - every error becomes one line unless --debug
+        if args.debug:
+            raise
+        print(
+            f"ghc-gym {args.command}: error: {error_line(exc)} (--debug shows the traceback)", file=sys.stderr
+        )
+        return 1
     print(f"done in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return code
 

@@ -391,3 +391,28 @@ def test_non_strict_search_ranks_its_grid(tmp_path):
         [*cmd[:-2], "--grid", "0,2", "--out", str(out)], cwd=ROOT, capture_output=True, text=True
     )
     assert bad.returncode != 0 and "--grid values must lie in [0, 1]" in bad.stderr
+
+
+def test_cli_errors_are_one_line_and_debug_shows_the_traceback(capsys):
+    from ghc_gym.cli import error_line, main
+
+    code = main(
+        ["evaluate", "--env", "ghc_gym/KukaObstacle-v1", "--policy", "sb3:agents/results/runs/ppo/NoSuch_*"]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1
+    assert "no run matches" in err[0] and "models found:" in err[0] and "KukaObstacle-v1_2" in err[0]
+    with pytest.raises(FileNotFoundError):
+        main(["--debug", "evaluate", "--env", "ghc_gym/KukaObstacle-v1", "--policy", "sb3:nowhere/NoSuch_*"])
+    gl = RuntimeError("an OpenGL platform library has not been loaded into this process")
+    assert "MUJOCO_GL=egl" in error_line(gl) and "MUJOCO_GL=osmesa" in error_line(gl)
+
+
+def test_a_glob_keeps_the_runs_with_a_model_and_says_which_it_left_out(capsys):
+    from ghc_gym.training.policies import load_policies
+
+    env = gym.make("ghc_gym/KukaObstacle-v1")
+    runs = Path(__file__).resolve().parents[1] / "agents" / "results" / "runs" / "ppo"
+    policies = load_policies(f"sb3:{runs}/KukaObstacle-v1_*", env)
+    assert [p.path.parent.name for p in policies] == ["KukaObstacle-v1_2"]
+    assert "left out the runs without a model.zip" in capsys.readouterr().err

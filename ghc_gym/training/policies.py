@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import glob
 import pickle
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -185,9 +186,29 @@ class SB3Policy:
         return (actions[0] if single else actions), state
 
 
-def _paths(pattern: str) -> list[str]:
+def _paths(pattern: str, model_file: str) -> list[str]:
+    """The runs or files a spec names; a glob that matches none says which models exist nearby.
+
+    Raises:
+        FileNotFoundError: a glob pattern matched nothing.
+    """
     matches = sorted(glob.glob(pattern))
-    return matches or [pattern]
+    if matches or not glob.has_magic(pattern):
+        # Matches of a glob without the model (only a run's config and curves): left out, said so.
+        if len(matches) > 1:
+            kept = [m for m in matches if Path(m).is_file() or (Path(m) / model_file).is_file()]
+            if kept:
+                if len(kept) < len(matches):
+                    left = ", ".join(m for m in matches if m not in kept)
+                    print(f"{pattern}: left out the runs without a {model_file}: {left}", file=sys.stderr)
+                return kept
+        return matches or [pattern]
+    parent = Path(pattern).parent
+    while glob.has_magic(str(parent)):
+        parent = parent.parent
+    found = sorted(str(p.parent) for p in parent.glob(f"**/{model_file}"))[:20] if parent.is_dir() else []
+    listed = ", ".join(found) if found else f"none under {parent}"
+    raise FileNotFoundError(f"no run matches {pattern!r}; models found: {listed}")
 
 
 def load_policies(spec: str, env: gym.Env) -> list[Any]:
@@ -203,11 +224,11 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     kind, _, arg = spec.partition(":")
     base = env.unwrapped
     if kind == "sb3":
-        return [SB3Policy(p, env) for p in _paths(arg)]
+        return [SB3Policy(p, env) for p in _paths(arg, "model.zip")]
     if kind == "cmaes":
         from ghc_gym.training.cmaes import ProfilePolicy
 
-        return [ProfilePolicy.load(p, env) for p in _paths(arg)]
+        return [ProfilePolicy.load(p, env) for p in _paths(arg, "best_profile.json")]
     if kind == "fixed":
         return [FixedPolicy(env, hierarchy=arg.strip())]
     if kind == "alpha":
