@@ -4,6 +4,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/variant.h>
 #include <nanobind/stl/vector.h>
 
 #include "ghc_tick.hpp"
@@ -16,7 +17,6 @@ using ghc_engine::GHCTick;
 using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using MutableVector = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using TaskTuple = std::tuple<int, int, int, std::vector<int>, std::vector<double>, int>;
 
 namespace {
 
@@ -25,21 +25,9 @@ Eigen::VectorXd to_vector(const Vector& a) {
 }
 
 GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& frame_ids,
-                   const std::vector<TaskTuple>& tasks, bool has_limits, Vector q_min, Vector q_max,
+                   const std::vector<ghc_engine::TaskLaw>& laws, bool has_limits, Vector q_min, Vector q_max,
                    Vector v_max, Vector tau_max, Vector braking_acceleration,
                    std::tuple<bool, bool, bool> enabled, std::vector<double> settings) {
-  std::vector<ghc_engine::TaskSpec> specs;
-  for (const auto& [kind, frame, dim, axes, constants, offset] : tasks) {
-    if (kind < 0 || kind > 6) throw std::invalid_argument("unknown task kind");
-    ghc_engine::TaskSpec t;
-    t.kind = static_cast<ghc_engine::TaskKind>(kind);
-    t.frame = frame;
-    t.dim = dim;
-    t.axes = axes;
-    t.constants = constants;
-    t.offset = offset;
-    specs.push_back(std::move(t));
-  }
   ghc_engine::LimitSpec limits;
   if (has_limits) {
     limits.q_min = to_vector(q_min);
@@ -62,8 +50,8 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
   s.torque_tol = settings[8];
   s.torque_rel_tol = settings[9];
   s.penalty_growth = settings[10];
-  return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids,
-                            std::move(specs), has_limits, std::move(limits), s);
+  return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids, laws, has_limits,
+                            std::move(limits), s);
 }
 
 }  // namespace
@@ -108,8 +96,59 @@ NB_MODULE(_engine, m) {
       "solver"_a, "P"_a, "c"_a, "G"_a, "h"_a, "diagonal_tail"_a, "tail_bounds_row"_a, "repeats"_a,
       "A recorded QP (minimise 1/2 x'Px + c'x, Gx <= h) solved by 'dual_active_set' or 'eiquadprog', "
       "timed in C++: (status, x, median seconds over the repeats, active constraints, iterations).");
+  using namespace ghc_engine;
+  nb::class_<ForceGains>(m, "ForceGains", "The PI force law of eq. 3 (ForceTask's gains).")
+      .def(nb::init<>())
+      .def_rw("kp", &ForceGains::kp)
+      .def_rw("ki", &ForceGains::ki)
+      .def_rw("kd_velocity", &ForceGains::kd_velocity)
+      .def_rw("integral_limit", &ForceGains::integral_limit)
+      .def_rw("wrench_in_dynamics", &ForceGains::wrench_in_dynamics);
+  nb::class_<FramePositionLaw>(m, "FramePositionLaw", "FramePositionTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("frame", &FramePositionLaw::frame)
+      .def_rw("axes", &FramePositionLaw::axes)
+      .def_rw("kp", &FramePositionLaw::kp)
+      .def_rw("kd", &FramePositionLaw::kd);
+  nb::class_<FrameOrientationLaw>(m, "FrameOrientationLaw", "FrameOrientationTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("frame", &FrameOrientationLaw::frame)
+      .def_rw("kp", &FrameOrientationLaw::kp)
+      .def_rw("kd", &FrameOrientationLaw::kd);
+  nb::class_<PostureLaw>(m, "PostureLaw", "PostureTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("kp", &PostureLaw::kp)
+      .def_rw("kd", &PostureLaw::kd);
+  nb::class_<ForceLaw>(m, "ForceLaw", "ForceTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("frame", &ForceLaw::frame)
+      .def_rw("direction", &ForceLaw::direction)
+      .def_rw("gains", &ForceLaw::gains);
+  nb::class_<HybridForcePositionLaw>(m, "HybridForcePositionLaw", "HybridForcePositionTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("frame", &HybridForcePositionLaw::frame)
+      .def_rw("axes", &HybridForcePositionLaw::axes)
+      .def_rw("kp", &HybridForcePositionLaw::kp)
+      .def_rw("kd", &HybridForcePositionLaw::kd)
+      .def_rw("gains", &HybridForcePositionLaw::gains);
+  nb::class_<DistanceLaw>(m, "DistanceLaw", "DistanceTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("frame", &DistanceLaw::frame)
+      .def_rw("safe_distance", &DistanceLaw::safe_distance)
+      .def_rw("kp", &DistanceLaw::kp)
+      .def_rw("kd", &DistanceLaw::kd)
+      .def_rw("min_distance", &DistanceLaw::min_distance);
+  nb::class_<JointLimitLaw>(m, "JointLimitLaw", "JointLimitTask's compiled law.")
+      .def(nb::init<>())
+      .def_rw("lower", &JointLimitLaw::lower)
+      .def_rw("upper", &JointLimitLaw::upper)
+      .def_rw("kp", &JointLimitLaw::kp)
+      .def_rw("kd", &JointLimitLaw::kd);
+  nb::class_<ExternalLaw>(m, "ExternalLaw", "A task without a compiled law: its rows computed in Python.")
+      .def(nb::init<>())
+      .def_rw("dim", &ExternalLaw::dim);
   nb::class_<GHCTick>(m, "GHCTick")
-      .def("__init__", &make_tick, "model_text"_a, "frame_ids"_a, "tasks"_a, "has_limits"_a, "q_min"_a,
+      .def("__init__", &make_tick, "model_text"_a, "frame_ids"_a, "laws"_a, "has_limits"_a, "q_min"_a,
            "q_max"_a, "v_max"_a, "tau_max"_a, "braking_acceleration"_a, "enabled"_a, "settings"_a)
       .def(
           "compute",
@@ -159,6 +198,22 @@ NB_MODULE(_engine, m) {
           "M, h and the tracked frames' kinematics at (q, v) into `out`; the next compute at the "
           "same state reuses them.")
       .def_prop_ro("kinematics_size", &GHCTick::kinematics_size)
+      .def_prop_ro("n_params", &GHCTick::n_params)
+      .def_prop_ro(
+          "inputs",
+          [](const GHCTick& self) {
+            nb::list tasks;
+            for (const TaskSpec& t : self.tasks()) {
+              nb::list fields;
+              for (std::size_t k = 0; k < t.inputs.size(); ++k) {
+                const InputField& f = t.inputs[k];
+                fields.append(nb::make_tuple(f.name, f.rows, f.cols, f.written, t.offset + t.input_offsets[k]));
+              }
+              tasks.append(fields);
+            }
+            return tasks;
+          },
+          "Per task, its inputs in the parameter vector: (name, rows, cols, written back, offset).")
       .def_prop_ro("layout",
                    [](const GHCTick& self) {
                      const auto& l = self.layout();

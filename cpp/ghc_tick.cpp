@@ -16,59 +16,73 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Number of parameters of a task kind (targets, measurements, integrator state).
-int n_params(const TaskSpec& t, int n) {
-  switch (t.kind) {
-    case TaskKind::kExternal: return t.dim * n + 2 * t.dim;  // J (row-major), y, error
-    case TaskKind::kFramePosition: return 9;
-    case TaskKind::kFrameOrientation: return 15;
-    case TaskKind::kPosture: return n;
-    case TaskKind::kForce: return 3;
-    case TaskKind::kHybridForcePosition: return 7;
-    case TaskKind::kDistance: return 6;
-  }
-  return 0;
-}
-
 // The force task's PI law (ForceTask.commanded_force): advances the integral in place.
-// constants: kp, ki, kd_velocity, integral_limit, wrench_in_dynamics.
-double commanded_force(const double* k, double target, double measured, double& integral, double dt) {
+double commanded_force(const ForceGains& g, double target, double measured, double& integral, double dt) {
   const double err = target - measured;
-  const double kp = k[0], ki = k[1], limit = k[3];
-  if (ki > 0.0) {
-    const double bound = limit / ki;
+  if (g.ki > 0.0) {
+    const double bound = g.integral_limit / g.ki;
     integral = std::clamp(integral + err * dt, -bound, bound);
   }
-  const double feedforward = k[4] != 0.0 ? 0.0 : target;
-  return feedforward + kp * err + ki * integral;
+  const double feedforward = g.wrench_in_dynamics ? 0.0 : target;
+  return feedforward + g.kp * err + g.ki * integral;
 }
+
+template <class... Ts>
+struct overloaded : Ts... {
+  using Ts::operator()...;
+};
+template <class... Ts>
+overloaded(Ts...) -> overloaded<Ts...>;
 }  // namespace
 
 GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
-                 std::vector<TaskSpec> tasks, bool has_limits, LimitSpec limits, Settings settings)
+                 const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings)
     : dynamics_(model_text, frame_ids),
-      tasks_(std::move(tasks)),
       has_limits_(has_limits),
       limits_(std::move(limits)),
       settings_(settings) {
   n_ = dynamics_.nv();
-  if (tasks_.empty()) throw std::invalid_argument("tasks must name at least one task");
+  if (laws.empty()) throw std::invalid_argument("tasks must name at least one task");
   m_ = 0;
   int offset = 0;
-  for (auto& t : tasks_) {
-    const bool framed = t.kind != TaskKind::kPosture && t.kind != TaskKind::kExternal;
-    if (framed && (t.frame < 0 || t.frame >= dynamics_.n_frames())) {
+  for (const TaskLaw& law : laws) {
+    TaskSpec t;
+    t.law = law;
+    const int frame = law_frame(law);
+    const bool frameless = std::holds_alternative<PostureLaw>(law) || std::holds_alternative<JointLimitLaw>(law) ||
+                           std::holds_alternative<ExternalLaw>(law);
+    if (!frameless && (frame < 0 || frame >= dynamics_.n_frames())) {
       throw std::invalid_argument("task frame index out of range");
     }
-    if (t.kind == TaskKind::kPosture && t.dim != n_) {
-      throw std::invalid_argument("posture task dimension differs from the number of joints");
+    std::visit(
+        [&](const auto& l) {
+          t.dim = l.rows(n_);
+          t.inputs = l.inputs(n_);
+        },
+        law);
+    if (const auto* p = std::get_if<FramePositionLaw>(&law)) {
+      for (int a : p->axes) {
+        if (a < 0 || a > 2) throw std::invalid_argument("frame position axes must be among 0, 1, 2");
+      }
+    }
+    if (const auto* p = std::get_if<JointLimitLaw>(&law)) {
+      if (p->lower.size() != n_ || p->upper.size() != n_) {
+        throw std::invalid_argument("joint-limit bounds must have one entry per joint");
+      }
     }
     if (t.dim < 1) throw std::invalid_argument("every task needs at least one row");
-    if (t.offset != offset) throw std::invalid_argument("task parameter offsets are not consecutive");
-    offset += n_params(t, n_);
+    t.offset = offset;
+    int at = 0;
+    for (const InputField& f : t.inputs) {
+      t.input_offsets.push_back(at);
+      at += f.size();
+    }
+    offset += at;
     row_start_.push_back(m_);
     m_ += t.dim;
+    tasks_.push_back(std::move(t));
   }
+  n_params_ = offset;
   row_start_.push_back(m_);
   if (has_limits_) {
     const auto ok = [&](const VectorXd& x) { return x.size() == n_; };
@@ -110,114 +124,124 @@ void GHCTick::task_terms(double* params) {
   const double dt = settings_.dt;
   const VectorXd& q = q_;
   const VectorXd& v = v_;
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   for (std::size_t i = 0; i < tasks_.size(); ++i) {
     TaskSpec& t = tasks_[i];
     const int row = row_start_[i];
-    const double* k = t.constants.data();
     double* p = params + t.offset;
-    switch (t.kind) {
-      case TaskKind::kExternal: {
-        // params: the task's Jacobian (dim x n, row-major), y = xdd^d - Jdot v (dim), error (dim),
-        // computed in Python from kinematics() at this state.
-        jacobian_.middleRows(row, t.dim) =
-            Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p, t.dim, n_);
-        target_.segment(row, t.dim) = Eigen::Map<const VectorXd>(p + t.dim * n_, t.dim);
-        error_.segment(row, t.dim) = Eigen::Map<const VectorXd>(p + t.dim * n_ + t.dim, t.dim);
-        break;
-      }
-      case TaskKind::kFramePosition: {
-        // constants: kp, kd; params: target (3), velocity (3), acceleration (3).
-        const FrameKinematics& f = dynamics_.frames[t.frame];
-        for (int r = 0; r < t.dim; ++r) {
-          const int a = t.axes[r];
-          const double err = p[a] - f.position[a];
-          jacobian_.row(row + r) = f.jacobian.row(a);
-          error_[row + r] = err;
-          const double acc = p[6 + a] + k[0] * err + k[1] * (p[3 + a] - f.velocity[a]);
-          target_[row + r] = acc - f.jdot_v[a];
-        }
-        break;
-      }
-      case TaskKind::kFrameOrientation: {
-        // constants: kp, kd; params: rotation (9, row-major), angular velocity (3), acceleration (3).
-        const FrameKinematics& f = dynamics_.frames[t.frame];
-        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> target(p);
-        const Eigen::Vector3d err = log3(target * f.rotation.transpose());
-        jacobian_.middleRows(row, 3) = f.jacobian.bottomRows(3);
-        error_.segment<3>(row) = err;
-        for (int r = 0; r < 3; ++r) {
-          const double acc = p[12 + r] + k[0] * err[r] + k[1] * (p[9 + r] - f.velocity[3 + r]);
-          target_[row + r] = acc - f.jdot_v[3 + r];
-        }
-        break;
-      }
-      case TaskKind::kPosture: {
-        // constants: kp, kd; params: target (n).
-        jacobian_.middleRows(row, n_).setIdentity();
-        for (int j = 0; j < n_; ++j) {
-          const double err = p[j] - q[j];
-          error_[row + j] = err;
-          target_[row + j] = k[0] * err - k[1] * v[j];
-        }
-        break;
-      }
-      case TaskKind::kForce: {
-        // constants: direction (3), kp, ki, kd_velocity, integral_limit, wrench_in_dynamics;
-        // params: desired force, measured force, integral (updated).
-        const FrameKinematics& f = dynamics_.frames[t.frame];
-        const Eigen::Map<const Eigen::Vector3d> u(k);
-        jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
-        const double drift = u.dot(f.jdot_v.head<3>());
-        const VectorXd jt = jacobian_.row(row).transpose();
-        const double lam_inv = jt.dot(llt_mass_.solve(jt));  // J M^-1 J^T (eq. 3)
-        const double xd = u.dot(f.velocity.head<3>());
-        const double fc = commanded_force(k + 3, p[0], p[1], p[2], dt);
-        target_[row] = lam_inv * fc - k[5] * xd - drift;
-        error_[row] = p[0] - p[1];
-        break;
-      }
-      case TaskKind::kHybridForcePosition: {
-        // constants: axes (9, rows: two tangents, push direction), kp, kd, then the force
-        // constants kp, ki, kd_velocity, integral_limit, wrench_in_dynamics;
-        // params: target (3), desired force, measured force, integral (updated), in contact.
-        const FrameKinematics& f = dynamics_.frames[t.frame];
-        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> axes(k);
-        const Eigen::Map<const Eigen::Vector3d> target(p);
-        jacobian_.middleRows(row, 3) = axes * f.jacobian.topRows(3);
-        const Eigen::Vector3d drift = axes * f.jdot_v.head<3>();
-        Eigen::Vector3d err = axes * (target - f.position);
-        const Eigen::Vector3d vel = axes * f.velocity.head<3>();
-        Eigen::Vector3d acc = k[9] * err - k[10] * vel;
-        if (p[6] != 0.0) {
-          const VectorXd jt = jacobian_.row(row + 2).transpose();
-          const double lam_inv = jt.dot(llt_mass_.solve(jt));
-          const double fc = commanded_force(k + 11, p[3], p[4], p[5], dt);
-          acc[2] = lam_inv * fc - k[13] * vel[2];
-          err[2] = p[3] - p[4];
-        } else if (dt > 0.0) {
-          p[5] = 0.0;  // no integral wind-up while flying
-        }
-        error_.segment<3>(row) = err;
-        target_.segment<3>(row) = acc - drift;
-        break;
-      }
-      case TaskKind::kDistance: {
-        // constants: safe distance, kp, kd, the distance below which the direction is up;
-        // params: obstacle position (3), velocity (3).
-        const FrameKinematics& f = dynamics_.frames[t.frame];
-        const Eigen::Map<const Eigen::Vector3d> obstacle(p), obstacle_velocity(p + 3);
-        const Eigen::Vector3d rel = f.position - obstacle;
-        const double d = rel.norm();
-        const Eigen::Vector3d u = d > k[3] ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
-        jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
-        const double drift = u.dot(f.jdot_v.head<3>());
-        const double d_dot = u.dot(f.velocity.head<3>() - obstacle_velocity);
-        const double gap = std::max(k[0] - d, 0.0);
-        target_[row] = k[1] * gap - k[2] * d_dot - drift;
-        error_[row] = gap;
-        break;
-      }
-    }
+    const auto in = [&](int field) { return p + t.input_offsets[field]; };
+    std::visit(
+        overloaded{
+            [&](const ExternalLaw& law) {
+              // Computed in Python from kinematics() at this state: J, y = xdd^d - Jdot v, error.
+              jacobian_.middleRows(row, law.dim) =
+                  Eigen::Map<const RowMajor>(in(ExternalLaw::kJacobian), law.dim, n_);
+              target_.segment(row, law.dim) = Eigen::Map<const VectorXd>(in(ExternalLaw::kTarget), law.dim);
+              error_.segment(row, law.dim) = Eigen::Map<const VectorXd>(in(ExternalLaw::kError), law.dim);
+            },
+            [&](const FramePositionLaw& law) {
+              const FrameKinematics& f = dynamics_.frames[law.frame];
+              const double* target = in(FramePositionLaw::kTarget);
+              const double* velocity = in(FramePositionLaw::kTargetVelocity);
+              const double* acceleration = in(FramePositionLaw::kTargetAcceleration);
+              for (int r = 0; r < t.dim; ++r) {
+                const int a = law.axes[r];
+                const double err = target[a] - f.position[a];
+                jacobian_.row(row + r) = f.jacobian.row(a);
+                error_[row + r] = err;
+                const double acc = acceleration[a] + law.kp * err + law.kd * (velocity[a] - f.velocity[a]);
+                target_[row + r] = acc - f.jdot_v[a];
+              }
+            },
+            [&](const FrameOrientationLaw& law) {
+              const FrameKinematics& f = dynamics_.frames[law.frame];
+              const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> target(
+                  in(FrameOrientationLaw::kTarget));
+              const double* velocity = in(FrameOrientationLaw::kTargetVelocity);
+              const double* acceleration = in(FrameOrientationLaw::kTargetAcceleration);
+              const Eigen::Vector3d err = log3(target * f.rotation.transpose());
+              jacobian_.middleRows(row, 3) = f.jacobian.bottomRows(3);
+              error_.segment<3>(row) = err;
+              for (int r = 0; r < 3; ++r) {
+                const double acc = acceleration[r] + law.kp * err[r] + law.kd * (velocity[r] - f.velocity[3 + r]);
+                target_[row + r] = acc - f.jdot_v[3 + r];
+              }
+            },
+            [&](const PostureLaw& law) {
+              const double* target = in(PostureLaw::kTarget);
+              jacobian_.middleRows(row, n_).setIdentity();
+              for (int j = 0; j < n_; ++j) {
+                const double err = target[j] - q[j];
+                error_[row + j] = err;
+                target_[row + j] = law.kp * err - law.kd * v[j];
+              }
+            },
+            [&](const ForceLaw& law) {
+              const FrameKinematics& f = dynamics_.frames[law.frame];
+              const Eigen::Vector3d& u = law.direction;
+              double& integral = *in(ForceLaw::kIntegral);
+              const double desired = *in(ForceLaw::kTarget), measured = *in(ForceLaw::kMeasured);
+              jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
+              const double drift = u.dot(f.jdot_v.head<3>());
+              const VectorXd jt = jacobian_.row(row).transpose();
+              const double lam_inv = jt.dot(llt_mass_.solve(jt));  // J M^-1 J^T (eq. 3)
+              const double xd = u.dot(f.velocity.head<3>());
+              const double fc = commanded_force(law.gains, desired, measured, integral, dt);
+              target_[row] = lam_inv * fc - law.gains.kd_velocity * xd - drift;
+              error_[row] = desired - measured;
+            },
+            [&](const HybridForcePositionLaw& law) {
+              const FrameKinematics& f = dynamics_.frames[law.frame];
+              const Eigen::Matrix3d& axes = law.axes;
+              const Eigen::Map<const Eigen::Vector3d> target(in(HybridForcePositionLaw::kTarget));
+              double& integral = *in(HybridForcePositionLaw::kIntegral);
+              jacobian_.middleRows(row, 3) = axes * f.jacobian.topRows(3);
+              const Eigen::Vector3d drift = axes * f.jdot_v.head<3>();
+              Eigen::Vector3d err = axes * (target - f.position);
+              const Eigen::Vector3d vel = axes * f.velocity.head<3>();
+              Eigen::Vector3d acc = law.kp * err - law.kd * vel;
+              if (*in(HybridForcePositionLaw::kInContact) != 0.0) {
+                const double desired = *in(HybridForcePositionLaw::kForceTarget);
+                const double measured = *in(HybridForcePositionLaw::kMeasured);
+                const VectorXd jt = jacobian_.row(row + 2).transpose();
+                const double lam_inv = jt.dot(llt_mass_.solve(jt));
+                const double fc = commanded_force(law.gains, desired, measured, integral, dt);
+                acc[2] = lam_inv * fc - law.gains.kd_velocity * vel[2];
+                err[2] = desired - measured;
+              } else if (dt > 0.0) {
+                integral = 0.0;  // no integral wind-up while flying
+              }
+              error_.segment<3>(row) = err;
+              target_.segment<3>(row) = acc - drift;
+            },
+            [&](const JointLimitLaw& law) {
+              // One row per joint, active inside the margin: e = max(lower - q, 0) - max(q - upper, 0).
+              jacobian_.middleRows(row, n_).setZero();
+              for (int j = 0; j < n_; ++j) {
+                const double err = std::max(law.lower[j] - q[j], 0.0) - std::max(q[j] - law.upper[j], 0.0);
+                error_[row + j] = err;
+                const bool near = err != 0.0;
+                jacobian_(row + j, j) = near ? 1.0 : 0.0;
+                target_[row + j] = near ? law.kp * err - law.kd * v[j] : 0.0;
+              }
+            },
+            [&](const DistanceLaw& law) {
+              const FrameKinematics& f = dynamics_.frames[law.frame];
+              const Eigen::Map<const Eigen::Vector3d> obstacle(in(DistanceLaw::kObstacle));
+              const Eigen::Map<const Eigen::Vector3d> obstacle_velocity(in(DistanceLaw::kObstacleVelocity));
+              const Eigen::Vector3d rel = f.position - obstacle;
+              const double d = rel.norm();
+              const Eigen::Vector3d u =
+                  d > law.min_distance ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
+              jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
+              const double drift = u.dot(f.jdot_v.head<3>());
+              const double d_dot = u.dot(f.velocity.head<3>() - obstacle_velocity);
+              const double gap = std::max(law.safe_distance - d, 0.0);
+              target_[row] = law.kp * gap - law.kd * d_dot - drift;
+              error_[row] = gap;
+            },
+        },
+        t.law);
   }
 }
 

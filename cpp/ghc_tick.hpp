@@ -8,31 +8,20 @@
 
 #include "dual_active_set.hpp"
 #include "dynamics.hpp"
+#include "task_laws.hpp"
 
 namespace ghc_engine {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-/// Built-in task kinds; the numbers are shared with ghc_gym/controller/compiled.py.
-enum class TaskKind : int {
-  kFramePosition = 0,
-  kFrameOrientation = 1,
-  kPosture = 2,
-  kForce = 3,
-  kHybridForcePosition = 4,
-  kDistance = 5,
-  kExternal = 6,  // a task without a compiled law: its rows come computed in the parameters
-};
-
-/// What stays fixed for a task; its targets come each tick in the parameter vector.
+/// A task as the tick holds it: its law, its rows and where its inputs lie in the parameters.
 struct TaskSpec {
-  TaskKind kind;
-  int frame = -1;         // index into the tracked frames
-  int dim = 0;            // rows
-  std::vector<int> axes;  // world axes (frame position)
-  std::vector<double> constants;
-  int offset = 0;  // first entry of its parameters in the tick's parameter vector
+  TaskLaw law;
+  int dim = 0;
+  int offset = 0;                   // first entry of its inputs in the tick's parameter vector
+  std::vector<InputField> inputs;   // the law's inputs, in order
+  std::vector<int> input_offsets;   // each input's first entry, from `offset`
 };
 
 struct LimitSpec {
@@ -81,7 +70,7 @@ void generalized_projectors(const MatrixXd& jacobian, const std::vector<int>& ro
 class GHCTick {
  public:
   GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
-          std::vector<TaskSpec> tasks, bool has_limits, LimitSpec limits, Settings settings);
+          const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings);
 
   /// Computes the tick. `params` holds the tasks' targets and is updated in place (the force
   /// integrators); `contact_torque` is J_c^T w or empty; `out` has `layout().size` entries.
@@ -96,6 +85,9 @@ class GHCTick {
   int kinematics_size() const { return n_ * n_ + n_ + dynamics_.n_frames() * (3 + 9 + 6 * n_ + 12); }
 
   const OutputLayout& layout() const { return layout_; }
+  /// The tasks' laws as held, with their input layout in the parameter vector.
+  const std::vector<TaskSpec>& tasks() const { return tasks_; }
+  int n_params() const { return n_params_; }
   int nv() const { return n_; }
   int n_tasks() const { return static_cast<int>(tasks_.size()); }
   int solver_iterations() const { return qp_.iterations(); }
@@ -119,6 +111,7 @@ class GHCTick {
   Settings settings_;
   int n_ = 0;
   int m_ = 0;  // stacked task rows
+  int n_params_ = 0;
   std::vector<int> row_start_;
   OutputLayout layout_{};
 

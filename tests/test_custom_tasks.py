@@ -16,6 +16,7 @@ from ghc_gym.controller import (
     make_controller,
     parse_hierarchy,
 )
+from ghc_gym.controller.compiled import has_compiled_law
 from ghc_gym.robots import get_robot
 
 SPEC = get_robot("kuka_lwr4")
@@ -92,6 +93,25 @@ def test_custom_tasks_on_the_compiled_core_equal_the_reference_engine(seed, orde
     a, b = compiled.compute(q, v, alpha), reference.compute(q, v, alpha)
     np.testing.assert_allclose(a.tau, b.tau, atol=TAU_ATOL, rtol=TAU_RTOL)
     np.testing.assert_allclose(a.diagnostics.task_errors, b.diagnostics.task_errors, atol=1e-12)
+
+
+def test_a_subclass_that_overrides_terms_runs_its_own_terms():
+    class Shifted(FramePositionTask):
+        def terms(self, state, dt):
+            out = super().terms(state, dt)
+            return TaskTerms(out.jacobian, out.drift, out.desired_acceleration + 1.0, out.error)
+
+    assert has_compiled_law(FramePositionTask("ee", "ee", [0.5, 0.2, 0.5]))
+    assert not has_compiled_law(Shifted("ee", "ee", [0.5, 0.2, 0.5]))
+
+    def tasks():
+        return [Shifted("ee", "ee", [0.5, 0.2, 0.5]), PostureTask("posture", np.zeros(7))]
+
+    compiled, reference = controllers(tasks)
+    q, v, alpha = SPEC.home, np.zeros(7), parse_hierarchy("1>2", 2)
+    np.testing.assert_allclose(
+        compiled.compute(q, v, alpha).tau, reference.compute(q, v, alpha).tau, atol=TAU_ATOL
+    )
 
 
 def test_a_copy_of_a_built_in_law_gives_the_built_in_torques():
@@ -201,6 +221,7 @@ def test_the_joint_limit_task_equals_on_both_engines(seed, order):
         ]
 
     compiled, reference = controllers(tasks)
+    assert has_compiled_law(compiled.tasks[0]) and not has_compiled_law(MyPositionTask("x", "ee", [0, 0, 0]))
     q = rng.uniform(0.8, 0.99, 7) * np.where(rng.random(7) < 0.5, lim.q_min, lim.q_max)  # near limits
     v = rng.uniform(-1, 1, 7)
     a, b = (

@@ -20,22 +20,19 @@ runs on the reference engine.
 from __future__ import annotations
 
 import math
+import operator
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ghc_gym.controller.constants import ACTIVE_TOL, MIN_DISTANCE, PENALTY_GROWTH, TORQUE_REL_TOL, TORQUE_TOL
-from ghc_gym.controller.contact_tasks import DistanceTask, HybridForcePositionTask
+from ghc_gym.controller.constants import ACTIVE_TOL, PENALTY_GROWTH, TORQUE_REL_TOL, TORQUE_TOL
 from ghc_gym.controller.diagnostics import ControlDiagnostics, ControlOutput
 from ghc_gym.controller.errors import QPSolveError
 from ghc_gym.controller.model import FrameState, RobotState
 from ghc_gym.controller.qp import QuadraticProblem
 from ghc_gym.controller.tasks import (
-    ForceTask,
-    FrameOrientationTask,
-    FramePositionTask,
     PostureTask,
     Task,
 )
@@ -58,15 +55,6 @@ COMPILED_SOLVER = "dual_active_set"
 #: Options of the compiled solver: none (an active-set method has no tolerance to set).
 COMPILED_SOLVER_OPTIONS: frozenset[str] = frozenset()
 
-_KIND = {
-    FramePositionTask: 0,
-    FrameOrientationTask: 1,
-    PostureTask: 2,
-    ForceTask: 3,
-    HybridForcePositionTask: 4,
-    DistanceTask: 5,
-}
-
 _STATUS = {
     1: "the QP is infeasible",
     2: "the QP solver reached its iteration limit",
@@ -87,6 +75,8 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
     if _engine is None:
         return _IMPORT_ERROR
     for task in controller.tasks:
+        if isinstance(task, PostureTask) and task.dim != controller.model.nv:
+            return f"posture task {task.name!r} has {task.dim} joints, the model {controller.model.nv}"
         frame = getattr(task, "frame", None)
         if frame is not None and frame not in controller.model.frame_names:
             return f"task {task.name!r} tracks frame {frame!r}, which the model does not track"
@@ -98,55 +88,25 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
     return ""
 
 
-#: The engine's kind of a task without a compiled law (its rows come in the parameters).
-_EXTERNAL = 6
+def has_compiled_law(task: Task) -> bool:
+    """Whether ``task`` runs a compiled law.
+
+    It does when its class defines ``compiled_law`` where it defines ``terms``: a subclass that
+    overrides ``terms`` runs its own ``terms`` in Python.
+    """
+    mro = type(task).__mro__
+    law_owner = next(c for c in mro if "compiled_law" in vars(c))
+    terms_owner = next(c for c in mro if "terms" in vars(c))
+    return law_owner is terms_owner and law_owner is not Task
 
 
-def _spec(task: Task, frames: Sequence[str]) -> tuple[int, int, int, list[int], list[float]]:
-    """``(kind, frame index, dim, axes, constants)`` of a task (see cpp/ghc_tick.cpp)."""
-    if type(task) not in _KIND:
-        return _EXTERNAL, -1, task.dim, [], []
-    kind = _KIND[type(task)]
-    frame = frames.index(task.frame) if kind != 2 else -1
-    if isinstance(task, FramePositionTask):
-        return kind, frame, task.dim, list(task.axes), [task.kp, task.kd]
-    if isinstance(task, FrameOrientationTask | PostureTask):
-        return kind, frame, task.dim, [], [task.kp, task.kd]
-    if isinstance(task, ForceTask):
-        return kind, frame, 1, [], [*task.direction.tolist(), *_force_constants(task)]
-    if isinstance(task, HybridForcePositionTask):
-        constants = [*task.axes.reshape(-1).tolist(), task.kp, task.kd, *_force_constants(task.force)]
-        return kind, frame, 3, [], constants
-    assert isinstance(task, DistanceTask)
-    return kind, frame, 1, [], [task.safe_distance, task.kp, task.kd, MIN_DISTANCE]
-
-
-def _force_constants(task: ForceTask) -> list[float]:
-    return [task.kp, task.ki, task.kd_velocity, task.integral_limit, float(task.wrench_in_dynamics)]
-
-
-#: Per task class, the task's current targets, measurements and integrator as 1-D float
-#: arrays, in the engine's order (see cpp/ghc_tick.cpp).
-_PIECES: dict[type, Callable[[Any], tuple[np.ndarray, ...]]] = {
-    FramePositionTask: lambda t: (t.target, t.target_velocity, t.target_acceleration),
-    FrameOrientationTask: lambda t: (t.target.ravel(), t.target_velocity, t.target_acceleration),
-    PostureTask: lambda t: (t.target,),
-    ForceTask: lambda t: (np.array((t.target, t.measured_force, t.integral)),),
-    HybridForcePositionTask: lambda t: (
-        t.target,
-        np.array((t.force.target, t.force.measured_force, t.force.integral, float(t.in_contact))),
-    ),
-    DistanceTask: lambda t: (t.obstacle, t.obstacle_velocity),
-}
-
-
-_PARAM_SIZE = {0: 9, 1: 15, 3: 3, 4: 7, 5: 6}
-
-
-def _placeholder(size: int) -> Callable[[Task], tuple[np.ndarray]]:
-    """The parameter piece of a task without a compiled law: ``size`` zeros."""
-    zeros = np.zeros(size)
-    return lambda task: (zeros,)
+def _owner(task: Task, dotted: str) -> tuple[Any, str]:
+    """The object holding the attribute ``dotted`` (``"force.integral"``) and its last name."""
+    *path, attr = dotted.split(".")
+    obj = task
+    for name in path:
+        obj = getattr(obj, name)
+    return obj, attr
 
 
 def _frozen(cls: type, **fields: Any) -> Any:
@@ -215,32 +175,19 @@ class CompiledEngine:
         model = ctrl.model
         frames = list(model.frame_names)
         n = model.nv
-        specs = []
-        offset = 0
         self._n = n
-        self._integrators: list[tuple[Task, int]] = []  # (task, index of its integral)
+        laws = []
         for task in ctrl.tasks:
-            kind, frame, dim, axes, constants = _spec(task, frames)
-            specs.append((kind, frame, dim, axes, [float(c) for c in constants], offset))
-            if kind == 3:
-                self._integrators.append((task, offset + 2))
-            elif kind == 4:
-                self._integrators.append((task.force, offset + 5))  # type: ignore[attr-defined]
-            offset += n if kind == 2 else (dim * n + 2 * dim if kind == _EXTERNAL else _PARAM_SIZE[kind])
-        # A task without a compiled law holds the place of its rows (written per tick).
-        self._pieces = [
-            (_PIECES[type(t)], t) if type(t) in _KIND else (_placeholder(t.dim * n + 2 * t.dim), t)
-            for t in ctrl.tasks
-        ]
-        #: (task, offset of its parameters) of the tasks that run their own ``terms``.
-        self._external = [
-            (t, spec[5]) for t, spec in zip(ctrl.tasks, specs, strict=True) if spec[0] == _EXTERNAL
-        ]
+            if has_compiled_law(task):
+                laws.append(task.compiled_law(frames))
+            else:
+                law = _engine.ExternalLaw()
+                law.dim = task.dim
+                laws.append(law)
         # Every task object whose gains and geometry the engine copied (a hybrid task's force task too).
         inner = [getattr(task, "force", None) for task in ctrl.tasks]
         self._watched = [*ctrl.tasks, *(t for t in inner if t is not None)]
         self._structure = self._structure_versions()
-        self._specs = specs
         limits = ctrl.limits
         empty = np.zeros(0)
         arrays = (
@@ -266,7 +213,7 @@ class CompiledEngine:
         self._tick = _engine.GHCTick(
             model.model.saveToString().encode(),
             frame_ids,
-            specs,
+            laws,
             limits is not None,
             *[np.ascontiguousarray(a, dtype=float) for a in arrays],
             enabled,
@@ -286,6 +233,7 @@ class CompiledEngine:
         }
         self._times = layout["times"]
         self._kinematics = np.empty(self._tick.kinematics_size)
+        self._layout_inputs(laws)
         self._frame_offsets = {name: n * n + n + k * (24 + 6 * n) for k, name in enumerate(frames)}
         self._stats = layout["stats"]
         self._active = layout["active"]
@@ -309,12 +257,44 @@ class CompiledEngine:
         P, c, G, h = self._tick.last_problem()
         return QuadraticProblem(P=P, q=c, G=G if G.size else None, h=h if h.size else None)
 
+    def _layout_inputs(self, laws: list) -> None:
+        """Where each task's inputs lie in the parameter vector, by the names the engine reports."""
+        self._params = np.zeros(self._tick.n_params)
+        buf = self._params
+        self._scalars: list[tuple[int, Callable[[Task], Any], Task]] = []
+        self._vectors: list[tuple[slice, Callable[[Task], Any], Task]] = []
+        self._matrices: list[tuple[np.ndarray, Callable[[Task], Any], Task]] = []
+        self._written: list[tuple[Any, str, int]] = []  # (object, attribute, index): integrators
+        #: (task, offset of its rows) of the tasks that run their own ``terms``.
+        self._external: list[tuple[Task, dict[str, int]]] = []
+        for task, law, fields in zip(self._controller.tasks, laws, self._tick.inputs, strict=True):
+            if isinstance(law, _engine.ExternalLaw):
+                self._external.append((task, {name: at for name, _, _, _, at in fields}))
+                continue
+            for name, rows, cols, written, at in fields:
+                get = operator.attrgetter(name)
+                if rows * cols == 1:
+                    self._scalars.append((at, get, task))
+                elif cols == 1:
+                    self._vectors.append((slice(at, at + rows), get, task))
+                else:
+                    self._matrices.append((buf[at : at + rows * cols].reshape(rows, cols), get, task))
+                if written:
+                    self._written.append((*_owner(task, name), at))
+
     def parameters(self) -> np.ndarray:
-        """The built-in tasks' targets as the engine reads them, ``(n_params,)``.
+        """The tasks' inputs as the engine reads them (filled by name), ``(n_params,)``.
 
         The rows of the tasks without a compiled law are written per tick by :meth:`compute`.
         """
-        return np.concatenate([a for pieces, task in self._pieces for a in pieces(task)])
+        buf = self._params
+        for at, get, task in self._scalars:
+            buf[at] = get(task)
+        for sl, get, task in self._vectors:
+            buf[sl] = get(task)
+        for view, get, task in self._matrices:
+            view[...] = get(task)
+        return buf
 
     def _state(self, q: np.ndarray, v: np.ndarray) -> RobotState:
         """The :class:`RobotState` of ``(q, v)`` from the engine's kinematics.
@@ -343,14 +323,14 @@ class CompiledEngine:
         state = self._state(q, v)
         n = self._n
         dt = self._controller.dt
-        for task, offset in self._external:
+        for task, at in self._external:
             terms = task.terms(state, dt)
             m = task.dim
             if terms.jacobian.shape != (m, n):
                 raise ValueError(f"task {task.name!r} returned a Jacobian of shape {terms.jacobian.shape}")
-            params[offset : offset + m * n] = terms.jacobian.reshape(-1)
-            params[offset + m * n : offset + m * n + m] = terms.desired_acceleration - terms.drift
-            params[offset + m * n + m : offset + m * n + 2 * m] = terms.error
+            params[at["jacobian"] : at["jacobian"] + m * n] = terms.jacobian.reshape(-1)
+            params[at["y"] : at["y"] + m] = terms.desired_acceleration - terms.drift
+            params[at["error"] : at["error"] + m] = terms.error
 
     def compute(
         self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque: np.ndarray | None
@@ -367,8 +347,8 @@ class CompiledEngine:
             self._external_rows(q, v, params)
         out = np.empty(self._size)
         status = self._tick.compute(q, v, alpha, params, contact_torque, out)
-        for task, index in self._integrators:
-            task.integral = float(params[index])
+        for obj, attr, index in self._written:
+            setattr(obj, attr, float(params[index]))
         return status, out
 
     def output(self, q: np.ndarray, v: np.ndarray, alpha: np.ndarray, contact_torque, start: float):

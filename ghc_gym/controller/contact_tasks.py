@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from ghc_gym.controller.constants import MIN_DISTANCE
 from ghc_gym.controller.model import RobotState
-from ghc_gym.controller.tasks import STATIC_GAINS, ForceTask, Task, TaskTerms, _gain, _vector
+from ghc_gym.controller.tasks import STATIC_GAINS, ForceTask, Task, TaskTerms, _engine_module, _gain, _vector
 
 __all__ = ["DistanceTask", "HybridForcePositionTask"]
 
@@ -102,6 +103,13 @@ class HybridForcePositionTask(Task):
         self.in_contact = False
         self._below = 0
 
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().HybridForcePositionLaw()
+        law.frame, law.axes, law.kp, law.kd = list(frames).index(self.frame), self.axes, self.kp, self.kd
+        law.gains = self.force.compiled_gains()
+        return law
+
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`; rows ``[tangent 1, tangent 2, direction]``."""
         f = state.frame(self.frame)
@@ -156,6 +164,18 @@ class DistanceTask(Task):
         self.obstacle_velocity = (
             np.zeros(3) if velocity is None else _vector(velocity, 3, "obstacle velocity")
         )
+
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().DistanceLaw()
+        law.frame, law.safe_distance, law.kp, law.kd = (
+            list(frames).index(self.frame),
+            self.safe_distance,
+            self.kp,
+            self.kd,
+        )
+        law.min_distance = MIN_DISTANCE
+        return law
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""

@@ -7,11 +7,14 @@ task, it lets an agent decide how much the other tasks may crowd a joint towards
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from ghc_gym.controller.limits import JointLimits
 from ghc_gym.controller.model import RobotState
-from ghc_gym.controller.tasks import STATIC_GAINS, Task, TaskTerms, _gain
+from ghc_gym.controller.tasks import STATIC_GAINS, Task, TaskTerms, _engine_module, _gain
 
 __all__ = ["JointLimitTask"]
 
@@ -62,6 +65,12 @@ class JointLimitTask(Task):
         self.kp = _gain(kp, "kp")
         self.kd = _gain(kd, "kd")
         self._drift = np.zeros(limits.n)
+
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law` (``JointLimitLaw`` in ``cpp/task_laws.hpp``)."""
+        law = _engine_module().JointLimitLaw()
+        law.lower, law.upper, law.kp, law.kd = self.lower, self.upper, self.kp, self.kd
+        return law
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""

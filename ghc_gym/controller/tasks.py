@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -69,6 +69,13 @@ def _vector(value: Sequence[float] | np.ndarray, size: int, name: str) -> np.nda
     return arr
 
 
+def _engine_module() -> Any:
+    """The compiled engine's module (only asked for by the compiled engine, which is built)."""
+    from ghc_gym.controller import _engine
+
+    return _engine
+
+
 def _gain(value: float, name: str) -> float:
     value = float(value)
     if not np.isfinite(value) or value < 0.0:
@@ -98,6 +105,8 @@ class Task(ABC):
             "integral_limit",
             "wrench_in_dynamics",
             "safe_distance",
+            "lower",
+            "upper",
             "dim",
         }
     )
@@ -115,6 +124,16 @@ class Task(ABC):
         if name in Task._STRUCTURE:
             object.__setattr__(self, "structure_version", getattr(self, "structure_version", 0) + 1)
         object.__setattr__(self, name, value)
+
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """The compiled engine's typed description of this task's law (None: none).
+
+        A task without one runs its :meth:`terms` in Python on the compiled engine's kinematics.
+
+        Args:
+            frames: the tracked frames, in the engine's order (a law names its frame by index).
+        """
+        return None
 
     @abstractmethod
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
@@ -189,6 +208,17 @@ class FramePositionTask(Task):
             np.zeros(3) if acceleration is None else _vector(acceleration, 3, "acceleration")
         )
 
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().FramePositionLaw()
+        law.frame, law.axes, law.kp, law.kd = (
+            list(frames).index(self.frame),
+            list(self.axes),
+            self.kp,
+            self.kd,
+        )
+        return law
+
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
@@ -249,6 +279,12 @@ class FrameOrientationTask(Task):
             else _vector(angular_acceleration, 3, "angular_acceleration")
         )
 
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().FrameOrientationLaw()
+        law.frame, law.kp, law.kd = list(frames).index(self.frame), self.kp, self.kd
+        return law
+
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""
         f = state.frame(self.frame)
@@ -287,6 +323,12 @@ class PostureTask(Task):
     def set_target(self, position: Sequence[float] | np.ndarray) -> None:
         """Set the target posture ``(n,)`` [rad]."""
         self.target = _vector(position, self.dim, "posture target")
+
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().PostureLaw()
+        law.kp, law.kd = self.kp, self.kd
+        return law
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""
@@ -392,6 +434,23 @@ class ForceTask(Task):
             self.integral = float(np.clip(self.integral + err * dt, -bound, bound))
         feedforward = 0.0 if self.wrench_in_dynamics else self.target
         return feedforward + self.kp * err + self.ki * self.integral
+
+    def compiled_gains(self) -> Any:
+        """The PI law's gains as the compiled engine takes them."""
+        gains = _engine_module().ForceGains()
+        gains.kp, gains.ki, gains.kd_velocity = self.kp, self.ki, self.kd_velocity
+        gains.integral_limit, gains.wrench_in_dynamics = self.integral_limit, self.wrench_in_dynamics
+        return gains
+
+    def compiled_law(self, frames: Sequence[str]) -> Any:
+        """See :meth:`Task.compiled_law`."""
+        law = _engine_module().ForceLaw()
+        law.frame, law.direction, law.gains = (
+            list(frames).index(self.frame),
+            self.direction,
+            self.compiled_gains(),
+        )
+        return law
 
     def terms(self, state: RobotState, dt: float) -> TaskTerms:
         """See :meth:`Task.terms`."""
