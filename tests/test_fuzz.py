@@ -1,15 +1,10 @@
 """Action and state fuzz over every env x action mode x parametrisation (hypothesis).
 
-Each example starts an env from an extreme state set through ``reset(options={"qpos", "qvel"})``
-(the stretched arm, joints at their limits, velocities near and past their bounds) and sends
-extreme, rapidly alternating or random actions, one control tick per step. Asserted at every
-step: no exception, a finite observation and reward, torques within their bounds; and, whenever
-braking was possible, the velocity and braking-distance bounds held with zero slack. The oracle
-for "braking possible": an LP finds some ``qdd`` that meets the torque bounds and the next-velocity
-bounds with zero slack, with a margin (``BRAKING_MARGIN``), at that state. Otherwise the episode
-goes on with the slack or ends with a reason (``info["termination_reason"]``). The counts of
-steps and of states with braking possible are asserted, so the check is not vacuous;
-``benchmarks/fuzz.py`` runs more examples and writes them out.
+The episode and its checks are those of ``ghc_gym.experiments.fuzzing`` (extreme start states,
+extreme or alternating actions, one control tick per step; finite values, torques within bounds,
+zero slack whenever the LP oracle says braking was possible). The counts of steps and of states
+with braking possible are asserted, so the check is not vacuous; ``benchmarks/fuzz.py`` runs more
+examples and writes them out.
 """
 
 from __future__ import annotations

@@ -82,9 +82,10 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
             return f"task {task.name!r} tracks frame {frame!r}, which the model does not track"
     if solver not in (None, COMPILED_SOLVER):
         return f"the compiled engine's solver is {COMPILED_SOLVER!r}, not {solver!r}"
-    unknown = sorted(set(solver_options) - COMPILED_SOLVER_OPTIONS)
-    if unknown:
-        return f"solver {COMPILED_SOLVER!r} takes no options, got {unknown}"
+    try:
+        CompiledEngine.check_solver_options(solver_options)
+    except ValueError as exc:
+        return str(exc)
     return ""
 
 
@@ -164,7 +165,8 @@ class CompiledEngine:
         """The controller's settings changed: rebuild the C++ tick before the next one."""
         self._tick = None
 
-    def check_solver_options(self, options: dict) -> None:
+    @staticmethod
+    def check_solver_options(options: dict) -> None:
         """Raise ValueError: the compiled solver takes no options."""
         unknown = sorted(set(options) - COMPILED_SOLVER_OPTIONS)
         if unknown:
@@ -232,7 +234,7 @@ class CompiledEngine:
             "projectors": slice(layout["projectors"], layout["projectors"] + nt * n * n),
         }
         self._times = layout["times"]
-        self._kinematics = np.empty(self._tick.kinematics_size)
+        self._kinematics_size = self._tick.kinematics_size
         self._layout_inputs(laws)
         self._frame_offsets = {name: n * n + n + k * (24 + 6 * n) for k, name in enumerate(frames)}
         self._stats = layout["stats"]
@@ -303,7 +305,7 @@ class CompiledEngine:
         is built when a task asks for it.
         """
         n = self._n
-        buf = np.empty(self._kinematics.size)
+        buf = np.empty(self._kinematics_size)
         self._tick.kinematics(q, v, buf)
         return _frozen(
             RobotState,

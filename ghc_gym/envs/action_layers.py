@@ -40,7 +40,7 @@ from gymnasium import spaces
 
 from ghc_gym.controller.priorities import parse_hierarchy, transition_alpha, validate_alpha
 from ghc_gym.envs.actions import PARAMETRIZATIONS, PriorityParametrization
-from ghc_gym.envs.observation import ObsEntry
+from ghc_gym.envs.observation import ObsEntry, rst_table
 from ghc_gym.envs.validation import check_choice, check_real, check_string
 
 __all__ = [
@@ -193,16 +193,7 @@ class ActionLayer(ABC):
         else:
             rows = [(str(k), label, "[-1, 1]") for k, label in enumerate(self.labels())]
             header = ("index", "entry", "range")
-        return _rst_table(header, rows)
-
-
-def _rst_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A simple reStructuredText table (columns as wide as their widest cell)."""
-    cols = [c for c in range(len(header)) if any(r[c] for r in [header, *rows])]
-    widths = [max(len(r[c]) for r in [header, *rows]) for c in cols]
-    rule = "  ".join("=" * w for w in widths)
-    line = lambda r: "  ".join(r[c].ljust(w) for c, w in zip(cols, widths, strict=True)).rstrip()  # noqa: E731
-    return "\n".join([rule, line(header), rule, *(line(r) for r in rows), rule])
+        return rst_table(header, rows)
 
 
 class _TransitionLayer(ActionLayer):

@@ -451,7 +451,7 @@ class GHCEnv(gym.Env, EzPickle):
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()
         obs = self._observation()
-        reward, terms, terminated, reason = self._outcome(failure)
+        reward, terms, terminated, truncated, reason = self._outcome(failure)
         info = {
             "task_errors": self._named_errors(),
             "tau": self.sim.data.ctrl[self.sim._act].copy(),
@@ -474,7 +474,7 @@ class GHCEnv(gym.Env, EzPickle):
             info["termination_reason"] = reason
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), terminated, bool(failure) or (bool(reason) and not terminated), info
+        return obs, float(reward), terminated, truncated, info
 
     def render(self):
         """``"rgb_array"``: an ``(height, width, 3)`` uint8 frame; ``"human"``: a viewer window.
@@ -500,8 +500,8 @@ class GHCEnv(gym.Env, EzPickle):
             self._viewer = None
 
     # ------------------------------------------------------------------ the tick
-    def _tick_torque(self, alpha: np.ndarray | None, record: StepRecord) -> tuple[np.ndarray, str]:
-        """The torque of one control tick, and why the episode ends ("" if it goes on)."""
+    def _tick_torque(self, alpha: np.ndarray | None, record: StepRecord) -> tuple[np.ndarray | None, str]:
+        """The torque of one control tick, or None and why the episode ends."""
         sim = self.sim
         if alpha is None:  # a layer that commands torques itself: checked, never NaN into MuJoCo
             tau = np.asarray(self.action_layer.torque(sim.q, sim.v, sim.bias), dtype=float)
@@ -510,15 +510,16 @@ class GHCEnv(gym.Env, EzPickle):
                     f"action layer {self.action_layer.name!r} must return {sim.n} finite torques, got {tau!r}"
                 )
             return tau, ""
-        tau, failure = controlled_torque(
+        return controlled_torque(
             self.controller, self.failures, sim.q, sim.v, alpha, self._contact(), record, self.strict
         )
-        if failure:
-            return self.sim.data.ctrl[self.sim._act], failure
-        return tau, ""
 
-    def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, str]:
-        """``(reward, terms, terminated, reason)`` of a step; an early end pays the penalty."""
+    def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
+        """``(reward, terms, terminated, truncated, reason)`` of a step; an early end pays the penalty.
+
+        A failure (``failure``, or a non-finite state) truncates; an unsafe state or the env's own
+        condition terminates.
+        """
         if failure:
             terminated, reason = False, failure
             reward, terms = 0.0, {}
@@ -532,7 +533,7 @@ class GHCEnv(gym.Env, EzPickle):
         if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
             reward = self.failure_penalty
             terms = {"failure": reward}
-        return reward, terms, terminated, reason
+        return reward, terms, terminated, bool(reason) and not terminated, reason
 
     # ------------------------------------------------------------------ reset options
     def _reset_hierarchy(

@@ -162,12 +162,11 @@ def controlled_torque(
     contact: tuple[np.ndarray, np.ndarray] | None,
     record: StepRecord,
     strict: bool,
-) -> tuple[np.ndarray, str]:
+) -> tuple[np.ndarray | None, str]:
     """The controller's torque of one tick, the safe torque when its QP fails, or why the episode ends.
 
     Returns:
-        ``(tau, "")``, or ``(tau, reason)`` when the failures went past ``max_fallback_ticks``
-        (``tau`` is then not to be applied).
+        ``(tau, "")``, or ``(None, reason)`` when the failures went past ``max_fallback_ticks``.
 
     Raises:
         QPSolveError: the QP failed and ``strict`` is set (the message says when).
@@ -186,7 +185,7 @@ def controlled_torque(
         record.status = f"failed: {exc}"
         failure = failures.qp_failed()
         if failure:
-            return q, failure
+            return None, failure
         record.fallback_ticks += 1
         return failures.safe_torque(), ""
     d = out.diagnostics

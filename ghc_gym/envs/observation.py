@@ -17,12 +17,32 @@ import numpy as np
 
 from ghc_gym.controller import RobotModel, Task
 
-__all__ = ["OBS_BOUND", "OBS_TIME_BOUND", "ObsEntry", "ObservationLayout", "TaskErrors", "state_entries"]
+__all__ = [
+    "OBS_BOUND",
+    "OBS_TIME_BOUND",
+    "ObsEntry",
+    "ObservationLayout",
+    "TaskErrors",
+    "rst_table",
+    "state_entries",
+]
 
 #: Bound of unbounded observation entries (errors [m, rad], targets [m], forces [N]).
 OBS_BOUND = 1e3
 #: Upper bound of the observation's last entry, the time since the reset [s].
 OBS_TIME_BOUND = 1e6
+
+
+def rst_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A simple reStructuredText table (columns as wide as their widest cell; empty ones left out)."""
+    cols = [c for c in range(len(header)) if any(r[c] for r in [header, *rows])]
+    widths = [max(len(r[c]) for r in [header, *rows]) for c in cols]
+    rule = "  ".join("=" * w for w in widths)
+
+    def line(r: Sequence[str]) -> str:
+        return "  ".join(r[c].ljust(w) for c, w in zip(cols, widths, strict=True)).rstrip()
+
+    return "\n".join([rule, line(header), rule, *(line(r) for r in rows), rule])
 
 
 @dataclass(frozen=True)
@@ -104,11 +124,7 @@ class ObservationLayout:
             s = self._slices[e.name]
             index = str(s.start) if e.size == 1 else f"{s.start}-{s.stop - 1}"
             rows.append((index, f"``{e.name}``", e.description, e.unit))
-        header = ("index", "name", "entry", "unit")
-        widths = [max(len(r[c]) for r in [header, *rows]) for c in range(4)]
-        rule = "  ".join("=" * w for w in widths)
-        line = lambda r: "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()  # noqa: E731
-        return "\n".join([rule, line(header), rule, *(line(r) for r in rows), rule])
+        return rst_table(("index", "name", "entry", "unit"), rows)
 
 
 def state_entries(n_joints: int, tasks: Sequence[Task]) -> list[ObsEntry]:
