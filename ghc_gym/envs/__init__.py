@@ -9,6 +9,7 @@ from ghc_gym.envs.action_layers import (
     PriorityRateLayer,
 )
 from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.crossing import KukaCrossingEnv
 from ghc_gym.envs.force import KukaForceEnv
 from ghc_gym.envs.lemniscate import KukaLemniscateEnv
 from ghc_gym.envs.observation import ObsEntry, ObservationLayout
@@ -23,6 +24,7 @@ __all__ = [
     "ActionLayer",
     "EpisodeLimit",
     "GHCEnv",
+    "KukaCrossingEnv",
     "HierarchyActions",
     "HierarchyLayer",
     "KukaForceEnv",

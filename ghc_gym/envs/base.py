@@ -34,6 +34,7 @@ from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor, StepRecord
 from ghc_gym.envs.observation import OBS_TIME_BOUND, ObsEntry, ObservationLayout, TaskErrors, state_entries
 from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_state
 from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
+from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM, SmoothnessMeter
 from ghc_gym.envs.state import capture_state, restore_state
 from ghc_gym.envs.validation import (
     check_bool,
@@ -94,6 +95,8 @@ class GHCEnv(gym.Env, EzPickle):
         max_fallback_ticks: consecutive control ticks on the safe torque (failed QPs) that an
             episode tolerates; one more ends it as truncated (default 50, 0 ends it at the first).
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
+        torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
+            ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
 
     **Checks.** Every argument and reset option is checked (:mod:`ghc_gym.envs.validation`): a
     value of the wrong kind raises ``TypeError``, a value out of range ``ValueError``, each naming
@@ -158,6 +161,7 @@ class GHCEnv(gym.Env, EzPickle):
         height: int = 480,
         max_fallback_ticks: int = MAX_FALLBACK_TICKS,
         strict: bool = False,
+        torque_rate_weight: float = 0.0,
         **kwargs: Any,
     ) -> None:
         if kwargs:  # subclasses pass their own keyword arguments on; anything left is unknown
@@ -183,6 +187,7 @@ class GHCEnv(gym.Env, EzPickle):
         self.height = check_int("height", height, low=1, high=MAX_FRAME_SIZE)
         max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
         self.strict = check_bool("strict", strict)
+        self.torque_rate_weight = check_real("torque_rate_weight", torque_rate_weight, low=0.0)
         self.robot = get_robot(robot)
         self.preset = preset
         self.control_substeps = control_substeps
@@ -246,6 +251,7 @@ class GHCEnv(gym.Env, EzPickle):
         self._refreshed_key: tuple[int, float] | None = None
         self._errors = TaskErrors(self.controller.model, self.tasks)
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
+        self.smoothness = SmoothnessMeter(self.sim.limits.tau_max, self.sim.dt)
         self._viewer = None
 
     # ------------------------------------------------------------------ subclass hooks
@@ -382,7 +388,11 @@ class GHCEnv(gym.Env, EzPickle):
         The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        return self._worst_step_reward() * self.episode_limit
+        return self._worst_reward() * self.episode_limit
+
+    def _worst_reward(self) -> float:
+        """The lowest reward of one step, the torque-rate term included."""
+        return self._worst_step_reward() - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
 
     def encode_action(self, alpha: np.ndarray | str) -> Any:
         """The action that commands the hierarchy ``alpha`` (a string such as ``"1>2>3"`` or a matrix).
@@ -417,6 +427,7 @@ class GHCEnv(gym.Env, EzPickle):
         self.sim.reset(q0 if q_start is None else q_start, v_start)
         self._after_reset()
         self.action_layer.reset(alpha0)
+        self.smoothness.reset()
         self.failures.fallback_run = 0
         self._episode += 1  # the task targets changed: cached task errors are stale
         self._refresh()
@@ -432,6 +443,8 @@ class GHCEnv(gym.Env, EzPickle):
         data = self.sim.data
         clipped = layer.command(action, data.time)
         self._start_step()
+        smoothness = self.smoothness
+        smoothness.start_step()
         record = StepRecord()
         failure = ""
         priorities = layer.priorities if layer.drives_controller else None
@@ -446,6 +459,7 @@ class GHCEnv(gym.Env, EzPickle):
             failure = checked_step(tau)
             if failure:
                 break
+            smoothness.tick(tau, self.sim.qacc)
             self._after_tick()
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
@@ -460,6 +474,8 @@ class GHCEnv(gym.Env, EzPickle):
             "active_limits": tuple(sorted(record.active)),
             "slack_max": record.slack_max,
             "max_torque_ratio": record.tau_ratio,
+            "torque_rate": smoothness.torque_rate,
+            "jerk": smoothness.jerk,
             "reward_terms": terms,
             "fallback": record.fallback_ticks > 0,
             "fallback_ticks": record.fallback_ticks,
@@ -525,6 +541,9 @@ class GHCEnv(gym.Env, EzPickle):
             reward, terms = 0.0, {}
         else:
             reward, terms = self._reward()
+            if self.torque_rate_weight > 0.0:
+                terms = {**terms, "torque_rate": self.smoothness.term(self.torque_rate_weight)}
+                reward += terms["torque_rate"]
             terminated, reason = self.failures.unsafe()
             if reason == "non-finite state":  # a failure, not a state of the task
                 terminated = False

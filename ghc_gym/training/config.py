@@ -1,8 +1,9 @@
 """Run configuration: hyperparameter files in rl-baselines3-zoo's format, parsed safely.
 
-A hyperparameter file (``agents/hyperparams/<algo>.yml``) maps env ids (or ``default``) to the
-settings of a run: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``env_kwargs``,
-``env_wrapper``, ``policy_kwargs`` and the algorithm's own arguments. Everything is plain YAML
+A hyperparameter file (``ghc_gym/hyperparams/<algo>.yml``, shipped in the package) maps env ids
+(or ``default``) to the settings of a run: ``n_envs``, ``n_timesteps``, ``policy``,
+``normalize``, ``env_kwargs``, ``env_wrapper``, ``policy_kwargs`` and the algorithm's own
+arguments. Everything is plain YAML
 (``yaml.safe_load``): unlike the zoo, strings are never evaluated as Python, so ``policy_kwargs``
 and ``normalize`` must be YAML mappings (the zoo accepts those too).
 """
@@ -79,12 +80,13 @@ def parse_overrides(items: Sequence[str] | None) -> dict[str, Any]:
     return out
 
 
+#: The hyperparameter files shipped in the package.
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
+
+
 def default_conf_file(algo: str) -> Path:
-    """``agents/hyperparams/<algo>.yml`` in the working directory, else in the source checkout."""
-    local = Path("agents") / "hyperparams" / f"{algo}.yml"
-    if local.is_file():
-        return local
-    return Path(__file__).resolve().parents[2] / "agents" / "hyperparams" / f"{algo}.yml"
+    """The shipped hyperparameter file of ``algo``: ``ghc_gym/hyperparams/<algo>.yml``."""
+    return HYPERPARAMS_DIR / f"{algo}.yml"
 
 
 def load_hyperparams(conf_file: str | Path, env_id: str) -> dict[str, Any]:

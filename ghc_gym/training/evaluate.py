@@ -10,7 +10,9 @@ the same table.
 Columns: ``return`` (mean, ``std_seeds`` across training seeds, ``std_episodes``); per task the
 mean error norm over the episode's steps [m or rad]; ``limit_activity``, the fraction of steps in
 which a joint bound was active; ``jerk``, the joint-jerk integral
-``sum_k ||q''_k - q''_{k-1}||_1`` at the policy rate [rad/s^2]; ``fallbacks``, steps in which a QP
+``sum_k ||q''_k - q''_{k-1}||_1`` over every control tick [rad/s^2]; ``torque_rate``, the root
+mean square torque rate of the ticks [1/s of the torque range] (both from
+:mod:`~ghc_gym.envs.smoothness`); ``fallbacks``, steps in which a QP
 failed; ``length``, steps per episode. ``results.json`` also holds every episode's return
 (``episode_returns[spec][policy][episode]``), for paired comparisons on the shared seeds.
 """
@@ -30,7 +32,7 @@ import numpy as np
 
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.policies import load_policies
+from ghc_gym.training.policies import RunSetup, load_policies, spec_setup
 
 __all__ = ["add_evaluate_arguments", "evaluate", "main", "run_episode"]
 
@@ -63,9 +65,8 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     names = list(base.task_names)
-    total, steps, limits, fallbacks, jerk = 0.0, 0, 0, 0, 0.0
+    total, steps, limits, fallbacks, jerk, rate_sq = 0.0, 0, 0, 0, 0.0, 0.0
     errors = np.zeros(len(names))
-    qdd_prev = None
     series: dict[str, list] = {"time": [], "alpha": [], "errors": []}
     if frames is not None:
         frames.append(env.render())
@@ -80,10 +81,8 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         errors += [info["task_errors"][n] for n in names]
         limits += bool(info["active_limits"])
         fallbacks += bool(info["fallback"])
-        qdd = base.sim.qacc
-        if qdd_prev is not None:
-            jerk += float(np.abs(qdd - qdd_prev).sum())
-        qdd_prev = qdd
+        jerk += info["jerk"]
+        rate_sq += info["torque_rate"] ** 2
         if record:
             series["time"].append(info["time"])
             series["alpha"].append(np.asarray(info["alpha"]).ravel())
@@ -100,6 +99,7 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         **{f"error_{n}": float(e / steps) for n, e in zip(names, errors, strict=True)},
         "limit_activity": limits / steps,
         "jerk": jerk,
+        "torque_rate": float(np.sqrt(rate_sq / steps)),
         "fallbacks": fallbacks,
         "length": steps,
     }
@@ -211,9 +211,60 @@ def write_video(frames: list[np.ndarray], path: Path, fps: int) -> Path:
         return path.with_suffix(".gif")
 
 
+def _setups(
+    specs: Sequence[str], env_id: str | None, env_kwargs: dict[str, Any] | None, max_episode_steps: int | None
+) -> tuple[RunSetup, dict[str, tuple[RunSetup, str]]]:
+    """The table's env set-up, and each spec's set-up with a note on what the command overrode.
+
+    Learned policies (``sb3:``, ``cmaes:``) play in their run's set-up; ``env_id``,
+    ``env_kwargs`` and ``max_episode_steps`` (None: not given) override it, and the note says so.
+    The others play in the table's set-up: the given one, else the first learned policy's.
+    """
+    learned = {spec: spec_setup(spec) for spec in specs}
+    first = next((s for s in learned.values() if s is not None), None)
+    if env_id is None and first is None:
+        raise ValueError("give --env: no policy is a training run whose env could be used")
+    base_id = env_id if env_id is not None else first.env_id
+    if env_kwargs is not None:
+        base_kwargs = dict(env_kwargs)
+    else:
+        base_kwargs = dict(first.env_kwargs) if first is not None and first.env_id == base_id else {}
+    if max_episode_steps is not None:
+        base_steps = max_episode_steps
+    else:
+        base_steps = first.max_episode_steps if first is not None and first.env_id == base_id else None
+    table = RunSetup(base_id, base_kwargs, base_steps)
+    out: dict[str, tuple[RunSetup, str]] = {}
+    for spec, run in learned.items():
+        if run is None:
+            out[spec] = (table, "")
+            continue
+        changed = []
+        setup_id, kwargs, steps = run.env_id, dict(run.env_kwargs), run.max_episode_steps
+        if env_id is not None and env_id != setup_id:
+            changed.append(f"env {env_id} (trained on {setup_id})")
+            setup_id = env_id
+        if env_kwargs:
+            differing = {k: v for k, v in env_kwargs.items() if kwargs.get(k, _MISSING) != v}
+            if differing:
+                changed.append(f"env kwargs {differing}")
+            kwargs.update(env_kwargs)
+        if max_episode_steps is not None and max_episode_steps != steps:
+            changed.append(f"max_episode_steps {max_episode_steps} (trained with {steps})")
+            steps = max_episode_steps
+        out[spec] = (
+            RunSetup(setup_id, kwargs, steps),
+            "overridden: " + "; ".join(changed) if changed else "run",
+        )
+    return table, out
+
+
+_MISSING = object()
+
+
 def evaluate(
     specs: Sequence[str],
-    env_id: str,
+    env_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     episodes: int = 10,
     seed: int = 0,
@@ -227,11 +278,13 @@ def evaluate(
 
     Args:
         specs: policy specs (``sb3:PATH``, ``fixed:1>2>3``, ``scripted``, ...).
-        env_id: a ghc_gym env id.
-        env_kwargs: its keyword arguments.
+        env_id: a ghc_gym env id (None: the env of the first learned policy's run). Learned
+            policies play in their run's env set-up; a given ``env_id``, ``env_kwargs`` or
+            ``max_episode_steps`` overrides it, and the row's ``setup`` column says so.
+        env_kwargs: its keyword arguments (None: those of the run; see ``env_id``).
         episodes: episodes per policy, reset with seeds ``seed .. seed + episodes - 1``.
         seed: the first seed.
-        max_episode_steps: episode length limit (None: the registered one).
+        max_episode_steps: episode length limit (None: the run's, else the registered one).
         out: folder for ``results.csv``, ``results.json``, ``results.md``, ``figures/`` and
             ``videos/`` (None: nothing written).
         figures: write a figure of the first episode of each policy.
@@ -241,20 +294,25 @@ def evaluate(
     Returns:
         One row per spec (see the module docstring for the columns).
     """
-    env_kwargs = dict(env_kwargs or {})
+    table, setups = _setups(specs, env_id, env_kwargs, max_episode_steps)
+    env_id, env_kwargs, max_episode_steps = table.env_id, table.env_kwargs, table.max_episode_steps
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     episode_returns: dict[str, list[list[float]]] = {}
+    played: dict[str, dict[str, Any]] = {}
     seeds = [seed + k for k in range(episodes)]
     for index, spec in enumerate(specs):
         slug = f"{index + 1:02d}_{_slug(spec)}"
-        reference = make_env(env_id, env_kwargs, max_episode_steps)
+        setup, note = setups[spec]
+        reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
         policies = load_policies(spec, reference)
         per_policy = []
         for p_index, policy in enumerate(policies):
-            env = make_env(env_id, env_kwargs, max_episode_steps)
+            own = getattr(policy, "setup", None) if note == "run" else None
+            play = own if own is not None else setup
+            env = make_env(play.env_id, play.env_kwargs, play.max_episode_steps)
             env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
             results = []
             for k, s in enumerate(seeds):
@@ -273,7 +331,7 @@ def evaluate(
             env.close()
             per_policy.append(results)
             if video and p_index == 0 and out_dir is not None:
-                venv = make_env(env_id, env_kwargs, max_episode_steps, render_mode="rgb_array")
+                venv = make_env(play.env_id, play.env_kwargs, play.max_episode_steps, render_mode="rgb_array")
                 venv = policy.wrap_env(venv) if hasattr(policy, "wrap_env") else venv
                 frames: list[np.ndarray] = []
                 run_episode(venv, policy, seeds[0], frames=frames)
@@ -283,7 +341,15 @@ def evaluate(
                 if verbose:
                     print(f"wrote {written}")
         reference.close()
-        rows.append(_summarize(spec, per_policy))
+        row = _summarize(spec, per_policy)
+        row["setup"] = note
+        rows.append(row)
+        played[spec] = {
+            "env_id": setup.env_id,
+            "env_kwargs": setup.env_kwargs,
+            "max_episode_steps": setup.max_episode_steps,
+            "note": note,
+        }
         episode_returns[spec] = [[m["return"] for m in results] for results in per_policy]
     if verbose:
         print(format_table(rows), end="")
@@ -298,6 +364,7 @@ def evaluate(
             "seeds": seeds,
             "max_episode_steps": max_episode_steps,
             "results": rows,
+            "setups": played,
             "episode_returns": episode_returns,
         }
         (out_dir / "results.json").write_text(json.dumps(meta, indent=2))
@@ -320,11 +387,21 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
         help="sb3:PATH, cmaes:PATH, fixed:1>2>3, alpha:V12,V13,V23, schedule:paper, scripted, random "
         "(repeatable)",
     )
-    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v1", help="env id (default: %(default)s)")
-    parser.add_argument("--env-kwargs", default=None, help="env keyword arguments: YAML/JSON mapping or file")
+    parser.add_argument(
+        "--env",
+        default=None,
+        help="env id (default: the env of the first training run among the policies; learned "
+        "policies play in their run's set-up unless --env, --env-kwargs or --max-episode-steps "
+        "override it, which the table's setup column then says)",
+    )
+    parser.add_argument(
+        "--env-kwargs", default=None, help="env keyword arguments: YAML/JSON mapping or file (overrides)"
+    )
     parser.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
-    parser.add_argument("--max-episode-steps", type=int, default=None, help="shorter episodes")
+    parser.add_argument(
+        "--max-episode-steps", type=int, default=None, help="episode limit (default: the run's or registered)"
+    )
     parser.add_argument("--out", default="evaluation", help="output folder (default: %(default)s)")
     parser.add_argument("--no-figures", action="store_true", help="no episode figures")
     parser.add_argument("--video", action="store_true", help="an MP4 (or GIF) of one episode per policy")
@@ -337,7 +414,7 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
     try:
-        env_kwargs = parse_kwargs(args.env_kwargs)
+        env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
     except ValueError as exc:
         raise SystemExit(f"ghc-gym evaluate: {exc}") from exc
     evaluate(

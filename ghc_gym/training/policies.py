@@ -8,16 +8,19 @@ the phase's reward weights. Under ``VecNormalize`` pass them ``venv.get_original
 Policy specs (``ghc-gym evaluate --policy``):
 
 ===================  =====================================================================
-``sb3:PATH``         a model saved by ``ghc-gym train`` (``model.zip``, ``best_model.zip`` or
-                     its run folder; ``VecNormalize`` statistics and wrappers found beside it).
-                     A glob pattern (quoted) matches several runs, e.g. one per training seed.
+``sb3:PATH``         a training run (``ghc-gym train`` or ``python -m rl_zoo3.train``): its folder
+                     (the final model) or a model file in it (``best_model.zip``); the run's
+                     ``VecNormalize`` statistics and wrappers are applied and it is played in
+                     its run's env set-up. A glob pattern (quoted) matches several runs, e.g.
+                     one per training seed.
 ``cmaes:PATH``       a priority profile saved by CMA-ES (``best_profile.json`` or its folder).
 ``fixed:1>2>3``      a constant hierarchy.
 ``alpha:0.8,0.5,1``  constant pairwise values in [0, 1] (non-strict), one per task pair
                      ``(1,2), (1,3), (2,3)``, then optionally one activation per deletable task.
 ``schedule:paper``   the paper's schedule (:class:`~ghc_gym.schedules.SchedulePolicy`) with the
                      env's phase duration; ``schedule:3>2>1 => 1>2>3`` any other.
-``scripted``         the env's own rule (``env.unwrapped.scripted_hierarchy(observation)``).
+``scripted``         the env's own rule (``env.unwrapped.scripted_hierarchy(observation)``);
+                     ``scripted:near=0.3`` with other thresholds.
 ``random``           uniform random actions, seeded per episode.
 ===================  =====================================================================
 """
@@ -25,8 +28,10 @@ Policy specs (``ghc-gym evaluate --policy``):
 from __future__ import annotations
 
 import glob
+import inspect
 import pickle
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,9 +43,11 @@ from ghc_gym.schedules import PAPER_SCHEDULE, Schedule, SchedulePolicy
 __all__ = [
     "FixedPolicy",
     "RandomPolicy",
+    "RunSetup",
     "SB3Policy",
     "ScriptedPolicy",
     "load_policies",
+    "spec_setup",
 ]
 
 
@@ -88,16 +95,29 @@ class ScriptedPolicy:
     Args:
         env: an env of the configuration the policy acts in; only its rule and action encoding
             are used, so it need not be the env stepped.
+        **parameters: the rule's thresholds (keyword arguments of its ``scripted_hierarchy``,
+            such as ``near`` on KukaObstacle).
+
+    Raises:
+        ValueError: the env has no rule, or its rule has no such parameter.
     """
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, **parameters: float) -> None:
         self.base = env.unwrapped
         if not hasattr(self.base, "scripted_hierarchy"):
             raise ValueError(f"{type(self.base).__name__} has no scripted rule")
+        known = [n for n in inspect.signature(self.base.scripted_hierarchy).parameters if n != "observation"]
+        unknown = sorted(set(parameters) - set(known))
+        if unknown:
+            raise ValueError(
+                f"the rule of {type(self.base).__name__} has no parameter {unknown}; "
+                f"it takes {known or 'none'}"
+            )
+        self.parameters = {k: float(v) for k, v in parameters.items()}
         self._cache: dict[str, np.ndarray] = {}
 
     def _action(self, row: np.ndarray) -> np.ndarray:
-        h = self.base.scripted_hierarchy(row)
+        h = self.base.scripted_hierarchy(row, **self.parameters)
         if h not in self._cache:
             self._cache[h] = self.base.encode_action(h)
         return self._cache[h]
@@ -133,49 +153,67 @@ class RandomPolicy:
         return (actions[0] if single else actions), state
 
 
-class SB3Policy:
-    """A stable-baselines3 model saved by ``ghc-gym train``, acting on unnormalized observations.
+@dataclass(frozen=True)
+class RunSetup:
+    """The env a learned policy was trained in: id, keyword arguments, episode limit.
 
-    The run's ``VecNormalize`` statistics (``vecnormalize.pkl``) normalize the observation. A
-    run trained under an ``env_wrapper`` (e.g. :class:`~ghc_gym.envs.HierarchyActions`) acts in
-    the env that :meth:`wrap_env` returns, as in training.
-
-    Args:
-        path: ``model.zip``, ``best_model.zip`` or a run folder (its ``model.zip``).
-        env: an env of the configuration the policy acts in.
+    Attributes:
+        env_id: the env id.
+        env_kwargs: its keyword arguments (``max_episode_steps`` apart).
+        max_episode_steps: the episode limit (None: the registered one).
     """
 
-    def __init__(self, path: str | Path, env: gym.Env) -> None:
-        from ghc_gym.training.config import make_wrapper
-        from ghc_gym.training.train import algo_class, read_run_config
+    env_id: str
+    env_kwargs: dict[str, Any]
+    max_episode_steps: int | None
 
-        path = Path(path)
-        model_path = path / "model.zip" if path.is_dir() else path
-        if not model_path.is_file():
-            raise FileNotFoundError(f"no model at {model_path}")
-        self.path = model_path
-        config = read_run_config(model_path.parent)
-        algo = config.get("algo")
-        if algo not in ("ppo", "sac", "td3", "dqn"):
-            raise ValueError(
-                f"{model_path.parent / 'config.yml'} does not name a stable-baselines3 algorithm"
-            )
-        self.model = algo_class(algo).load(model_path, device="cpu")
+
+class SB3Policy:
+    """A stable-baselines3 model of a training run (zoo or ``ghc-gym train`` layout).
+
+    The run's ``VecNormalize`` statistics normalize the observation. A run trained under an
+    ``env_wrapper`` (e.g. :class:`~ghc_gym.envs.HierarchyActions`) acts in the env that
+    :meth:`wrap_env` returns, as in training. :attr:`setup` is the env of the run's configuration,
+    which the evaluation plays unless told otherwise.
+
+    Args:
+        path: a run folder (its final model), or a model file in one (``best_model.zip``, the
+            zoo's ``<EnvName>.zip``, ``model.zip``).
+        env: unused; kept so that every policy takes the env it acts in.
+    """
+
+    def __init__(self, path: str | Path, env: gym.Env | None = None) -> None:
+        from ghc_gym.training.config import make_wrapper
+        from ghc_gym.training.train import algo_class
+        from ghc_gym.training.zoo import read_run
+
+        run = read_run(path)
+        self.run = run
+        self.path = run.model_path
+        self.model = algo_class(run.algo).load(run.model_path, device="cpu")
         self.obs_rms = None
-        stats = model_path.parent / "vecnormalize.pkl"
-        if stats.is_file():
-            with stats.open("rb") as f:
+        if run.vecnormalize_path is not None:
+            with run.vecnormalize_path.open("rb") as f:
                 self.vec_normalize = pickle.load(f)
             if self.vec_normalize.norm_obs:
                 self.obs_rms = self.vec_normalize
-        self._wrap = make_wrapper(config.get("hyperparams", {}).get("env_wrapper"))
-        self.seed = config.get("seed")
-        if self._wrap is None and env.action_space != self.model.action_space:
-            raise ValueError(f"{model_path} acts in {self.model.action_space}, the env in {env.action_space}")
+        self._wrap = make_wrapper(run.env_wrapper)
+        self.seed = run.seed
+        self.setup = RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps)
 
     def wrap_env(self, env: gym.Env) -> gym.Env:
-        """The env as in training (the run's ``env_wrapper`` applied, if any)."""
-        return self._wrap(env) if self._wrap is not None else env
+        """The env as in training (the run's ``env_wrapper`` applied, if any).
+
+        Raises:
+            ValueError: the (wrapped) env's action space is not the model's.
+        """
+        env = self._wrap(env) if self._wrap is not None else env
+        if env.action_space != self.model.action_space:
+            raise ValueError(
+                f"{self.path} acts in {self.model.action_space}, the env in {env.action_space}; "
+                "evaluate it in its run's set-up (leave out --env, --env-kwargs and --max-episode-steps)"
+            )
+        return env
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Return ``(action, state)`` for unnormalized observations."""
@@ -186,29 +224,87 @@ class SB3Policy:
         return (actions[0] if single else actions), state
 
 
-def _paths(pattern: str, model_file: str) -> list[str]:
+def _is_run(path: str) -> bool:
+    """Whether ``path`` is a run folder or model file that :class:`SB3Policy` can load."""
+    from ghc_gym.training.zoo import read_run
+
+    try:
+        read_run(path)
+    except (FileNotFoundError, ValueError, OSError):
+        return False
+    return True
+
+
+def spec_setup(spec: str) -> RunSetup | None:
+    """The training set-up of a ``sb3:`` or ``cmaes:`` spec's first run (None for other specs)."""
+    kind, _, arg = spec.partition(":")
+    if kind == "sb3":
+        from ghc_gym.training.zoo import read_run
+
+        run = read_run(_paths(arg, _is_run)[0])
+        return RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps)
+    if kind == "cmaes":
+        from ghc_gym.training.train import read_run_config
+
+        path = Path(_paths(arg, _is_profile)[0])
+        config = read_run_config(path if path.is_dir() else path.parent)
+        if config.get("env_id"):
+            return RunSetup(
+                config["env_id"], dict(config.get("env_kwargs") or {}), config.get("max_episode_steps")
+            )
+    return None
+
+
+def _is_profile(path: str) -> bool:
+    p = Path(path)
+    return p.is_file() or (p / "best_profile.json").is_file()
+
+
+def _paths(pattern: str, usable: Any) -> list[str]:
     """The runs or files a spec names; a glob that matches none says which models exist nearby.
 
+    Args:
+        pattern: a path or a glob pattern.
+        usable: function of a matched path: whether it holds a model (matches without one, such
+            as a run still training, are left out and named on stderr).
+
     Raises:
-        FileNotFoundError: a glob pattern matched nothing.
+        FileNotFoundError: a glob pattern matched nothing usable.
     """
     matches = sorted(glob.glob(pattern))
-    if matches or not glob.has_magic(pattern):
-        # Matches of a glob without the model (only a run's config and curves): left out, said so.
-        if len(matches) > 1:
-            kept = [m for m in matches if Path(m).is_file() or (Path(m) / model_file).is_file()]
-            if kept:
-                if len(kept) < len(matches):
-                    left = ", ".join(m for m in matches if m not in kept)
-                    print(f"{pattern}: left out the runs without a {model_file}: {left}", file=sys.stderr)
-                return kept
-        return matches or [pattern]
+    if not glob.has_magic(pattern):
+        return [pattern]
+    kept = [m for m in matches if usable(m)]
+    if kept:
+        if len(kept) < len(matches):
+            left = ", ".join(m for m in matches if m not in kept)
+            print(f"{pattern}: left out the matches without a model: {left}", file=sys.stderr)
+        return kept
     parent = Path(pattern).parent
     while glob.has_magic(str(parent)):
         parent = parent.parent
-    found = sorted(str(p.parent) for p in parent.glob(f"**/{model_file}"))[:20] if parent.is_dir() else []
+    found: list[str] = []
+    if parent.is_dir():
+        candidates = {
+            str(p.parent) for name in ("*.zip", "best_profile.json") for p in parent.glob(f"**/{name}")
+        }
+        found = sorted(c for c in candidates if usable(c))[:20]
     listed = ", ".join(found) if found else f"none under {parent}"
-    raise FileNotFoundError(f"no run matches {pattern!r}; models found: {listed}")
+    raise FileNotFoundError(f"no run with a model matches {pattern!r}; models found: {listed}")
+
+
+def _rule_parameters(text: str) -> dict[str, float]:
+    """``"near=0.3,far=0.5"`` -> ``{"near": 0.3, "far": 0.5}`` (the thresholds of a ``scripted:`` spec)."""
+    parameters: dict[str, float] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        name, sep, value = item.partition("=")
+        try:
+            parameters[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise ValueError(f"scripted: takes NAME=NUMBER pairs such as 'scripted:near=0.3', got {text!r}")
+    return parameters
 
 
 def load_policies(spec: str, env: gym.Env) -> list[Any]:
@@ -224,11 +320,11 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     kind, _, arg = spec.partition(":")
     base = env.unwrapped
     if kind == "sb3":
-        return [SB3Policy(p, env) for p in _paths(arg, "model.zip")]
+        return [SB3Policy(p, env) for p in _paths(arg, _is_run)]
     if kind == "cmaes":
         from ghc_gym.training.cmaes import ProfilePolicy
 
-        return [ProfilePolicy.load(p, env) for p in _paths(arg, "best_profile.json")]
+        return [ProfilePolicy.load(p, env) for p in _paths(arg, _is_profile)]
     if kind == "fixed":
         return [FixedPolicy(env, hierarchy=arg.strip())]
     if kind == "alpha":
@@ -239,7 +335,7 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
         transition = 0.005 if arg.strip() in ("", "paper") else base.transition_time
         return [SchedulePolicy(Schedule.parse(text, phase, len(base.task_names), transition), env)]
     if kind == "scripted":
-        return [ScriptedPolicy(env)]
+        return [ScriptedPolicy(env, **_rule_parameters(arg))]
     if kind == "random":
         return [RandomPolicy(env.action_space, int(arg) if arg else 0)]
     raise ValueError(

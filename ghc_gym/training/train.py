@@ -1,16 +1,18 @@
-"""Train an agent on a ghc_gym env: PPO, SAC, TD3, DQN (on discrete hierarchies) or CMA-ES.
+"""Train an agent on a ghc_gym env: PPO, SAC, TD3, DQN through rl-baselines3-zoo, or CMA-ES.
 
-Everything of a run goes under ``<log-folder>/<algo>/<EnvName>_<seed>/``: ``model.zip``,
-``vecnormalize.pkl`` (when observations or rewards are normalized), ``config.yml`` (the resolved
-settings), ``tb/`` (tensorboard), ``checkpoints/``, ``best_model.zip`` and ``evaluations.npz``
-(EvalCallback). CMA-ES runs hold ``best_profile.json``, ``cmaes_state.pkl`` (resumable) and
-``evaluations.npz`` instead.
+The SB3 algorithms run the zoo's own training (:mod:`ghc_gym.training.zoo`): the runs are in the
+zoo's layout, ``<log-folder>/<algo>/<EnvName>_<N>/`` (``<EnvName>.zip``, ``best_model.zip``,
+``evaluations.npz``, ``<EnvName>/config.yml``, ``args.yml``, ``vecnormalize.pkl``), plus
+``timing.json`` (sampling and update time). ``--seed`` takes several seeds and trains one run
+per seed. CMA-ES runs go under ``<log-folder>/cmaes/<EnvName>_<seed>/`` and hold
+``best_profile.json``, ``cmaes_state.pkl`` (resumable), ``config.yml`` and ``evaluations.npz``.
+The hyperparameter files ship in the package (``ghc_gym/hyperparams/<algo>.yml``);
+``--conf-file`` names another.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,14 +21,13 @@ from ghc_gym.machine import limit_threads
 from ghc_gym.training.cmaes import CMAESSettings, run_cmaes
 from ghc_gym.training.config import (
     ALGOS,
-    RUN_KEYS,
     default_conf_file,
     env_name,
     load_hyperparams,
-    make_wrapper,
     parse_kwargs,
     parse_overrides,
 )
+from ghc_gym.training.zoo import ZOO_ALGOS, train_with_zoo
 
 __all__ = ["add_train_arguments", "algo_class", "main", "read_run_config", "train"]
 
@@ -46,8 +47,30 @@ def algo_class(algo: str) -> Any:
 
 
 def read_run_config(run_dir: str | Path) -> dict[str, Any]:
-    """The resolved ``config.yml`` of a run (empty if there is none)."""
-    path = Path(run_dir) / "config.yml"
+    """The configuration of a run folder, zoo or ghc-gym layout (empty if it is neither).
+
+    Keys: ``algo``, ``env_id``, ``env_kwargs``, ``max_episode_steps``, ``seed``, ``hyperparams``.
+    """
+    from ghc_gym.training.zoo import load_zoo_yaml
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        return {}
+    for sub in sorted(run_dir.iterdir()):
+        if sub.is_dir() and (sub / "args.yml").is_file() and (sub / "config.yml").is_file():
+            args = load_zoo_yaml(sub / "args.yml")
+            hyper = load_zoo_yaml(sub / "config.yml")
+            env_kwargs = {**(hyper.get("env_kwargs") or {}), **(args.get("env_kwargs") or {})}
+            steps = env_kwargs.pop("max_episode_steps", None)
+            return {
+                "algo": args.get("algo"),
+                "env_id": args.get("env"),
+                "env_kwargs": env_kwargs,
+                "max_episode_steps": steps,
+                "seed": args.get("seed"),
+                "hyperparams": hyper,
+            }
+    path = run_dir / "config.yml"
     if not path.is_file():
         return {}
     import yaml
@@ -62,7 +85,9 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument(
         "--env-kwargs", default=None, help="env keyword arguments: a YAML/JSON mapping or a file holding one"
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    parser.add_argument(
+        "--seed", type=int, nargs="+", default=[0], help="random seeds, one run each (default: 0)"
+    )
     parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (SubprocVecEnv when > 1)")
     parser.add_argument(
         "--total-timesteps", type=int, default=None, help="env steps (default: the conf file's)"
@@ -78,7 +103,9 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         "--log-folder", default="logs", help="runs go to LOG_FOLDER/ALGO/ENV_SEED (default: logs)"
     )
     parser.add_argument(
-        "--conf-file", default=None, help="hyperparameters (default: agents/hyperparams/ALGO.yml)"
+        "--conf-file",
+        default=None,
+        help="hyperparameters (default: the shipped ghc_gym/hyperparams/ALGO.yml)",
     )
     parser.add_argument(
         "--hyperparams", nargs="*", default=None, metavar="KEY=VALUE", help="override conf-file entries"
@@ -92,30 +119,36 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     return parser
 
 
-def _resolve(args: argparse.Namespace) -> dict[str, Any]:
+def _resolve(args: argparse.Namespace, seed: int) -> dict[str, Any]:
+    """The configuration of one run (one seed) from the command line and the conf file."""
     conf_file = Path(args.conf_file) if args.conf_file else default_conf_file(args.algo)
     hyper = load_hyperparams(conf_file, args.env)
-    hyper.update(parse_overrides(args.hyperparams))
+    overrides = parse_overrides(args.hyperparams)
+    hyper.update(overrides)
     env_kwargs = dict(hyper.pop("env_kwargs", None) or {})
     env_kwargs.update(parse_kwargs(args.env_kwargs))
     n_envs = int(args.n_envs if args.n_envs is not None else hyper.pop("n_envs", 1))
     hyper.pop("n_envs", None)
-    total = int(args.total_timesteps if args.total_timesteps is not None else float(hyper.pop("n_timesteps")))
+    total = args.total_timesteps
+    if total is None and args.algo == "cmaes":
+        total = int(float(hyper.pop("n_timesteps")))
     hyper.pop("n_timesteps", None)
-    if n_envs < 1 or total < 1:
+    if n_envs < 1 or (total is not None and total < 1):
         raise ValueError("--n-envs and --total-timesteps must be positive")
     return {
         "algo": args.algo,
         "env_id": args.env,
         "env_kwargs": env_kwargs,
-        "seed": int(args.seed),
+        "seed": int(seed),
         "n_envs": n_envs,
+        "n_envs_override": args.n_envs,
         "total_timesteps": total,
         "max_episode_steps": args.max_episode_steps,
         "eval_freq": int(args.eval_freq),
         "eval_episodes": int(args.eval_episodes),
         "checkpoint_freq": int(args.checkpoint_freq),
         "conf_file": str(conf_file),
+        "overrides": overrides,
         "hyperparams": hyper,
         "device": args.device,
         "progress_bar": not args.no_progress,
@@ -123,87 +156,11 @@ def _resolve(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _env_factory(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | None, wrapper_spec: Any):
-    def make():
-        limit_threads()
-        import gymnasium as gym
-
-        import ghc_gym  # noqa: F401
-
-        kwargs = dict(env_kwargs)
-        if max_episode_steps:
-            kwargs["max_episode_steps"] = int(max_episode_steps)
-        return gym.make(env_id, **kwargs)
-
-    return make
-
-
-def make_vec_env(config: dict[str, Any], n_envs: int, seed: int, monitor_dir: str | None = None):
-    """The (possibly parallel) vectorized env of a run, with Monitor and the conf file's wrapper."""
-    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    wrapper_spec = config["hyperparams"].get("env_wrapper")
-    factory = _env_factory(config["env_id"], config["env_kwargs"], config["max_episode_steps"], wrapper_spec)
-    return sb3_make_vec_env(
-        factory,
-        n_envs=n_envs,
-        seed=seed,
-        monitor_dir=monitor_dir,
-        wrapper_class=make_wrapper(wrapper_spec),
-        vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv,
-    )
-
-
-def _schedule(value: Any) -> Any:
-    """The zoo's ``lin_<value>`` strings as linear schedules."""
-    if isinstance(value, str) and value.startswith("lin_"):
-        initial = float(value[4:])
-        return lambda progress: progress * initial
-    return float(value) if isinstance(value, str) else value
-
-
-def _model_kwargs(config: dict[str, Any], n_actions: int | None) -> dict[str, Any]:
-    import numpy as np
-
-    kwargs = {k: v for k, v in config["hyperparams"].items() if k not in RUN_KEYS}
-    policy = kwargs.pop("policy", "MlpPolicy")
-    for key in ("learning_rate", "clip_range", "clip_range_vf"):
-        if key in kwargs:
-            kwargs[key] = _schedule(kwargs[key])
-    if isinstance(kwargs.get("policy_kwargs"), str):
-        raise ValueError("policy_kwargs must be a YAML mapping (strings are not evaluated)")
-    if "train_freq" in kwargs and isinstance(kwargs["train_freq"], list):
-        kwargs["train_freq"] = tuple(kwargs["train_freq"])
-    noise_type = kwargs.pop("noise_type", None)
-    noise_std = float(kwargs.pop("noise_std", 0.1))
-    if noise_type is not None:
-        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-
-        cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[noise_type]
-        kwargs["action_noise"] = cls(np.zeros(n_actions), noise_std * np.ones(n_actions))
-    return {"policy": policy, **kwargs}
-
-
-def _normalize_kwargs(config: dict[str, Any]) -> dict[str, Any] | None:
-    spec = config["hyperparams"].get("normalize", False)
-    if spec is False or spec is None:
-        return None
-    kwargs = dict(spec) if isinstance(spec, dict) else {}
-    if "gamma" in config["hyperparams"]:
-        kwargs["gamma"] = float(config["hyperparams"]["gamma"])
-    return kwargs
-
-
-def run_dir_of(config: dict[str, Any], log_folder: str | Path) -> Path:
-    """``<log_folder>/<algo>/<EnvName>_<seed>``."""
-    return Path(log_folder) / config["algo"] / f"{env_name(config['env_id'])}_{config['seed']}"
-
-
 def _write_config(config: dict[str, Any], run_dir: Path) -> None:
     import yaml
 
-    (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    kept = {k: v for k, v in config.items() if k not in ("overrides", "n_envs_override")}
+    (run_dir / "config.yml").write_text(yaml.safe_dump(kept, sort_keys=False))
 
 
 def train(config: dict[str, Any], log_folder: str | Path) -> Path:
@@ -211,93 +168,37 @@ def train(config: dict[str, Any], log_folder: str | Path) -> Path:
     limit_threads()
     import ghc_gym  # noqa: F401
 
-    run_dir = run_dir_of(config, log_folder)
+    if config["algo"] in ZOO_ALGOS:
+        run_dir = train_with_zoo(config, log_folder)
+        print(f"wrote {run_dir}")
+        return run_dir
+    run_dir = Path(log_folder) / config["algo"] / f"{env_name(config['env_id'])}_{config['seed']}"
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(config, run_dir)
-    if config["algo"] == "cmaes":
-        settings = CMAESSettings(**config["hyperparams"])
-        summary = run_cmaes(
-            config["env_id"],
-            config["env_kwargs"],
-            run_dir,
-            settings,
-            seed=config["seed"],
-            n_workers=config["n_envs"],
-            max_episode_steps=config["max_episode_steps"],
-            total_timesteps=config["total_timesteps"],
-            verbose=config["verbose"],
-        )
-        print(f"best fitness {summary['fitness']:.2f} (generation {summary['generation']}); wrote {run_dir}")
-        return run_dir
-
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    limit_threads()
-    cls = algo_class(config["algo"])
-    env = make_vec_env(config, config["n_envs"], config["seed"], monitor_dir=str(run_dir / "monitor"))
-    norm = _normalize_kwargs(config)
-    if norm is not None:
-        env = VecNormalize(env, **norm)
-    callbacks = []
-    if config["eval_freq"] > 0:
-        eval_env = make_vec_env(config, 1, config["seed"] + 10_000)
-        if norm is not None:
-            eval_env = VecNormalize(eval_env, **{**norm, "training": False, "norm_reward": False})
-        callbacks.append(
-            EvalCallback(
-                eval_env,
-                n_eval_episodes=config["eval_episodes"],
-                eval_freq=max(config["eval_freq"] // config["n_envs"], 1),
-                log_path=str(run_dir),
-                best_model_save_path=str(run_dir),
-                deterministic=True,
-                verbose=config["verbose"],
-            )
-        )
-    if config["checkpoint_freq"] > 0:
-        callbacks.append(
-            CheckpointCallback(
-                max(config["checkpoint_freq"] // config["n_envs"], 1),
-                str(run_dir / "checkpoints"),
-                name_prefix="model",
-                save_vecnormalize=True,
-            )
-        )
-    n_actions = env.action_space.shape[0] if env.action_space.shape else None
-    kwargs = _model_kwargs(config, n_actions)
-    model = cls(
-        env=env,
+    settings = CMAESSettings(**config["hyperparams"])
+    summary = run_cmaes(
+        config["env_id"],
+        config["env_kwargs"],
+        run_dir,
+        settings,
         seed=config["seed"],
-        tensorboard_log=str(run_dir / "tb"),
-        device=config["device"],
+        n_workers=config["n_envs"],
+        max_episode_steps=config["max_episode_steps"],
+        total_timesteps=config["total_timesteps"],
         verbose=config["verbose"],
-        **kwargs,
     )
-    start = time.perf_counter()
-    try:
-        model.learn(config["total_timesteps"], callback=callbacks, progress_bar=config["progress_bar"])
-    finally:
-        model.save(run_dir / "model.zip")
-        if norm is not None:
-            env.save(str(run_dir / "vecnormalize.pkl"))
-        env.close()
-        for cb in callbacks:
-            if isinstance(cb, EvalCallback):
-                cb.eval_env.close()
-    print(
-        f"trained {config['total_timesteps']} steps in {time.perf_counter() - start:.1f} s; wrote {run_dir}"
-    )
+    print(f"best fitness {summary['fitness']:.2f} (generation {summary['generation']}); wrote {run_dir}")
     return run_dir
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ghc-gym train`` from parsed arguments."""
     try:
-        config = _resolve(args)
+        configs = [_resolve(args, seed) for seed in args.seed]
     except (ValueError, KeyError, FileNotFoundError) as exc:
         raise SystemExit(f"ghc-gym train: {exc}") from exc
-    train(config, args.log_folder)
+    for config in configs:
+        train(config, args.log_folder)
     return 0
 
 

@@ -1,7 +1,7 @@
 # PPO on the ghc_gym envs, in rl-baselines3-zoo's format (keys: env ids).
 # The policy acts at 50 Hz: gamma 0.99 is a horizon of ~2 s; observations and rewards normalized.
 # Runs unchanged with `python -m rl_zoo3.train --algo ppo --env ghc_gym/KukaObstacle-v1
-# --gym-packages ghc_gym --conf-file agents/hyperparams/ppo.yml` and with `ghc-gym train --algo ppo`.
+# --gym-packages ghc_gym --conf-file ghc_gym/hyperparams/ppo.yml` and with `ghc-gym train --algo ppo`.
 ghc_gym/KukaObstacle-v1: &ppo
   n_envs: 2
   n_timesteps: !!float 1e6
@@ -51,3 +51,25 @@ ghc_gym/KukaLemniscate-v1:
 ghc_gym/KukaForce-v1:
   <<: *ppo
   n_timesteps: !!float 5e5
+
+# The -v2 ids: registered learning set-ups (a decision every 0.1 s on 250 Hz control). gamma 0.95
+# is a ~2 s horizon at 10 Hz.
+ghc_gym/KukaObstacle-v2: &ppo_v2
+  <<: *ppo
+  n_timesteps: !!float 3e5
+  n_steps: 512
+  batch_size: 128
+  gamma: 0.95
+  ent_coef: 0.01
+
+ghc_gym/KukaPrioritySwitch-v2:
+  <<: *ppo_v2
+
+ghc_gym/KukaPrioritySwitchRandom-v1:
+  <<: *ppo_v2
+
+ghc_gym/KukaLemniscate-v2:
+  <<: *ppo_v2
+
+ghc_gym/KukaForce-v2:
+  <<: *ppo_v2

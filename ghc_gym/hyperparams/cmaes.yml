@@ -12,7 +12,7 @@ ghc_gym/KukaObstacle-v1: &cmaes
   episodes: 3
   sigma0: 2.0
 
-# The set-up of the PPO runs (agents/hyperparams/ppo.yml): 250 Hz control, a decision every 0.1 s,
+# The set-up of the PPO runs (ghc_gym/hyperparams/ppo.yml): 250 Hz control, a decision every 0.1 s,
 # 500 steps (the five 10 s phases); 10 RBFs, one per 5 s.
 ghc_gym/KukaPrioritySwitch-v1:
   <<: *cmaes

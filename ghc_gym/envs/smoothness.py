@@ -1,0 +1,92 @@
+"""Smoothness of the motion, measured at every control tick: the torque rate and the joint jerk.
+
+Both are measured at the control rate, not at the policy rate: a policy that switches the
+hierarchy every step makes the torque jump at one tick, and only a per-tick measure sees it.
+
+- **Torque rate.** ``r_k = (tau_k - tau_{k-1}) / (tau_max dt)`` per joint [1/s] (the fraction of
+  the torque range per second). The reward term of an env built with ``torque_rate_weight = w > 0``
+  is ``-w min(mean_k |r_k|^2 / R^2, 10)`` over the step's ticks, with ``R =``
+  :data:`TORQUE_RATE_SCALE` (the whole range in 0.1 s): a smooth motion pays almost nothing, a
+  torque that jumps between two ticks pays a lot (the rate scales with ``1 / dt``).
+- **Joint jerk.** ``sum_k |qdd_k - qdd_{k-1}|_1`` over the step's ticks [rad/s^2]: summed over an
+  episode it is the integral of the absolute joint jerk over time.
+
+The first tick after a reset has no predecessor and counts for neither.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["MAX_TORQUE_RATE_TERM", "TORQUE_RATE_SCALE", "SmoothnessMeter"]
+
+#: Torque rate [1/s] whose square is one unit of the reward term: the whole range in 0.1 s.
+TORQUE_RATE_SCALE = 10.0
+#: Bound of the normalized mean squared rate in the reward term (it sets the worst step).
+MAX_TORQUE_RATE_TERM = 10.0
+
+
+class SmoothnessMeter:
+    """Accumulates the torque rate and the joint jerk of the control ticks of one env step.
+
+    Args:
+        tau_max: ``(n,)`` torque bounds [N m].
+        dt: control period [s].
+    """
+
+    def __init__(self, tau_max: np.ndarray, dt: float) -> None:
+        self._inverse_tau_max = 1.0 / np.asarray(tau_max, dtype=float)
+        self._rate_factor = 1.0 / (dt * dt * TORQUE_RATE_SCALE * TORQUE_RATE_SCALE)
+        self._inverse_dt = 1.0 / dt
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous tick (a new episode) and clear the step's sums."""
+        self._tau: np.ndarray | None = None
+        self._qacc: np.ndarray | None = None
+        self.start_step()
+
+    def start_step(self) -> None:
+        """Clear the sums of the step."""
+        self._rate_sq = 0.0
+        self._ticks = 0
+        self.jerk = 0.0
+
+    def tick(self, tau: np.ndarray, qacc: np.ndarray) -> None:
+        """Add a control tick: the torque applied and the joint acceleration it produced."""
+        tau = tau * self._inverse_tau_max
+        if self._tau is not None:
+            d = tau - self._tau
+            self._rate_sq += float(d.dot(d))
+            self._ticks += 1
+            self.jerk += float(np.abs(qacc - self._qacc).sum())
+        self._tau, self._qacc = tau, qacc
+
+    @property
+    def torque_rate(self) -> float:
+        """Root mean square of ``|r_k|`` over the step's ticks [1/s] (0 before a second tick)."""
+        if not self._ticks:
+            return 0.0
+        return float(np.sqrt(self._rate_sq / self._ticks)) * self._inverse_dt
+
+    def term(self, weight: float) -> float:
+        """The step's reward term ``-weight min(mean |r|^2 / R^2, 10)``."""
+        if not self._ticks:
+            return 0.0
+        return -weight * min(self._rate_sq / self._ticks * self._rate_factor, MAX_TORQUE_RATE_TERM)
+
+    def get_state(self) -> dict[str, Any]:
+        """The previous tick (what the next step's first tick compares with)."""
+        return {
+            "tau": None if self._tau is None else self._tau.copy(),
+            "qacc": None if self._qacc is None else self._qacc.copy(),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`get_state`."""
+        self.reset()
+        if state["tau"] is not None:
+            self._tau = np.array(state["tau"], dtype=float)
+            self._qacc = np.array(state["qacc"], dtype=float)
