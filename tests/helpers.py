@@ -63,3 +63,33 @@ def limits_feasible(ctrl, q, v, contact_torque=None):
     ub = np.concatenate([lim.tau_max - h, lim.tau_max + h, (b.upper - v) / ctrl.dt, (v - b.lower) / ctrl.dt])
     res = linprog(np.zeros(n), A_ub=A, b_ub=ub - 1e-6, bounds=[(None, None)] * n, method="highs")
     return res.status == 0
+
+
+def layer_kwargs(env_id, **options):
+    """``gym.make`` keyword arguments choosing an action layer on ``env_id``.
+
+    The options the id registers that the chosen layer does not take (the ``-v2`` ids register
+    the hierarchy layer's ``transition_time``) are given as None, which drops them.
+    """
+    from ghc_gym.envs.action_layers import ACTION_LAYERS
+    from ghc_gym.envs.registration import ENV_KWARGS
+
+    layer = ACTION_LAYERS[options.get("action", "priorities")]
+    layer_options = ("parametrization", "transition_time", "max_rate", "hierarchies")
+    dropped = {k: None for k in ENV_KWARGS[env_id] if k in layer_options and k not in layer.option_defaults}
+    return {**dropped, **options}
+
+
+def class_ids():
+    """One registered id per env class: its first version."""
+    from ghc_gym.envs.registration import ENV_VERSIONS
+
+    seen = {}
+    for env_id, version in ENV_VERSIONS.items():
+        seen.setdefault(version.cls, env_id)
+    return sorted(seen.values())
+
+
+def in_order(env):
+    """The strict hierarchy of an env's tasks in their index order (``"1>2>3"``, ``"1>2>3>4"``)."""
+    return ">".join(str(k + 1) for k in range(len(env.unwrapped.task_names)))

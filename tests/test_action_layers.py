@@ -13,8 +13,10 @@ from gymnasium.utils.env_checker import check_env
 import ghc_gym  # noqa: F401
 from ghc_gym.envs import ActionLayer, HierarchyActions
 from ghc_gym.envs.registration import ENV_CLASSES
+from tests.helpers import class_ids, layer_kwargs
 
-ENV_IDS = sorted(ENV_CLASSES)
+#: One id per env class (the layers are parts of the class; the ids add registered arguments).
+ENV_IDS = class_ids()
 #: Every built-in layer, with an option that is not its default.
 LAYERS = {
     "priorities": {"action": "priorities", "transition_time": 0.05},
@@ -27,6 +29,14 @@ LAYERS = {
     },
 }
 CASES = [pytest.param(e, k, id=f"{e.split('/')[1]}-{k}") for e in ENV_IDS for k in LAYERS]
+
+
+def _layer(env_id, layer):
+    """The keyword arguments of ``LAYERS[layer]`` on ``env_id`` (its own hierarchies on 4 tasks)."""
+    options = dict(LAYERS[layer])
+    if layer == "hierarchies" and len(ENV_CLASSES[env_id]().task_names) == 4:
+        options["hierarchies"] = ["1>2>3>4", "3>4", "2>1>3>4"]
+    return layer_kwargs(env_id, **options)
 
 
 def _actions(env, n, seed):
@@ -45,11 +55,11 @@ def _run(env, actions, seed):
 
 @pytest.mark.parametrize("env_id, layer", CASES)
 def test_every_layer_passes_the_checker_and_is_deterministic(env_id, layer):
-    env = gym.make(env_id, **LAYERS[layer]).unwrapped
+    env = gym.make(env_id, **_layer(env_id, layer)).unwrapped
     check_env(env, skip_render_check=True)
     actions = _actions(env, 6, seed=3)
     first = _run(env, actions, seed=11)
-    second = _run(gym.make(env_id, **LAYERS[layer]).unwrapped, actions, seed=11)
+    second = _run(gym.make(env_id, **_layer(env_id, layer)).unwrapped, actions, seed=11)
     for a, b in zip(first, second, strict=True):
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(first[-1], _run(env, actions, seed=12)[-1])  # the seed matters
@@ -57,7 +67,7 @@ def test_every_layer_passes_the_checker_and_is_deterministic(env_id, layer):
 
 @pytest.mark.parametrize("env_id, layer", CASES)
 def test_every_layer_pickles_and_continues_from_its_state(env_id, layer):
-    env = gym.make(env_id, **LAYERS[layer]).unwrapped
+    env = gym.make(env_id, **_layer(env_id, layer)).unwrapped
     clone = pickle.loads(pickle.dumps(env))
     assert clone.action_layer.options() == env.action_layer.options()
     assert clone.action_space == env.action_space
@@ -74,20 +84,22 @@ def test_every_layer_pickles_and_continues_from_its_state(env_id, layer):
 
 
 def test_a_state_of_another_layer_is_refused():
-    state = gym.make(ENV_IDS[0]).unwrapped.get_state()
+    state = gym.make("ghc_gym/KukaObstacle-v1").unwrapped.get_state()
     with pytest.raises(ValueError, match="action='hierarchies'"):
-        gym.make(ENV_IDS[0], action="hierarchies").unwrapped.set_state(state)
+        gym.make("ghc_gym/KukaObstacle-v1", action="hierarchies").unwrapped.set_state(state)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_the_hierarchy_layer_plays_as_the_wrapper_does(env_id):
     orders = ["1>2>3", "2>1>3", "3>2>1", "2>3"]
+    if len(ENV_CLASSES[env_id]().task_names) == 4:
+        orders = ["1>2>3>4", "2>1>3>4", "4>3>2>1", "2>3>4"]
     layer = gym.make(env_id, action="hierarchies", hierarchies=orders, transition_time=0.04)
-    wrapped = HierarchyActions(gym.make(env_id), orders, transition_time=0.04)
+    wrapped = HierarchyActions(gym.make(env_id, action="priorities"), orders, transition_time=0.04)
     choices = [0, 0, 1, 3, 3, 2, 0]
     for a, b in zip(_run(layer, choices, 4), _run(wrapped, choices, 4), strict=True):
         np.testing.assert_array_equal(a, b)
-    assert layer.unwrapped.encode_action("2>3") == 3
+    assert layer.unwrapped.encode_action(orders[3]) == 3
     with pytest.raises(ValueError, match="not one of the hierarchies"):
         layer.unwrapped.encode_action("3>1>2")
     for bad in (4, -1, 1.5, "1"):
@@ -96,7 +108,7 @@ def test_the_hierarchy_layer_plays_as_the_wrapper_does(env_id):
 
 
 def test_rate_layer_integrates_every_tick():
-    env = gym.make(ENV_IDS[0], action="priority_rates", max_rate=2.0).unwrapped
+    env = gym.make("ghc_gym/KukaObstacle-v1", action="priority_rates", max_rate=2.0).unwrapped
     env.reset(seed=0, options={"hierarchy": "1>2>3"})
     start = env.parametrization.encode(env.alpha)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
@@ -108,10 +120,10 @@ def test_rate_layer_integrates_every_tick():
 
 
 def test_v1_action_mode_selects_the_same_layers():
-    assert gym.make(ENV_IDS[0], action_mode="alpha_rate").unwrapped.action_layer.name == "priority_rates"
-    assert gym.make(ENV_IDS[0], action_mode="alpha").unwrapped.action_mode == "alpha"
+    assert gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha_rate").unwrapped.action_layer.name == "priority_rates"
+    assert gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha").unwrapped.action_mode == "alpha"
     with pytest.raises(ValueError, match="contradicts"):
-        gym.make(ENV_IDS[0], action_mode="alpha_rate", action="hierarchies")
+        gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha_rate", action="hierarchies")
 
 
 class GravityTorques(ActionLayer):
@@ -164,7 +176,7 @@ def test_a_layer_of_ones_own_that_commands_torques_bypasses_the_controller(monke
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_docstring_tables_are_the_layouts(env_id):
-    env = gym.make(env_id).unwrapped
+    env = ENV_CLASSES[env_id]()  # the class defaults, which the docstring describes
     doc = inspect.getdoc(type(env))
     assert env.observation_layout.table() in doc
     assert env.action_layer.table() in doc
@@ -189,13 +201,14 @@ def test_the_observation_layout_covers_the_observation(env_id):
 def test_failure_penalty_uses_the_limit_in_force(env_id):
     cls = ENV_CLASSES[env_id]
     default = gym.make(env_id).unwrapped
-    worst = default.failure_penalty / cls.default_episode_steps
+    registered = gym.spec(env_id).max_episode_steps
+    worst = default.failure_penalty / registered
     short = gym.make(env_id, max_episode_steps=40)
     assert short.unwrapped.failure_penalty == pytest.approx(worst * 40)
     assert pickle.loads(pickle.dumps(short)).unwrapped.failure_penalty == pytest.approx(worst * 40)
     assert gym.make(env_id, max_episode_steps=-1).unwrapped.episode_limit == cls.default_episode_steps
     assert cls().episode_limit == cls.default_episode_steps
-    assert gym.make(env_id).spec.max_episode_steps == cls.default_episode_steps
+    assert default.episode_limit == registered
 
 
 def test_the_obstacle_reward_reads_the_state_only():

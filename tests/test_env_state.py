@@ -10,6 +10,7 @@ import ghc_gym  # noqa: F401 - registers the envs
 from ghc_gym.controller import QPSolveError
 from ghc_gym.envs import HierarchyActions
 from ghc_gym.envs.registration import ENV_SPECS
+from tests.helpers import in_order, layer_kwargs
 
 ENV_IDS = sorted(ENV_SPECS)
 
@@ -41,13 +42,16 @@ def _assert_identical(first, second):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize("action_mode", ["alpha", "alpha_rate"])
 def test_set_state_continues_bit_identically(env_id, action_mode):
-    kwargs = {"transition_time": 0.3} if action_mode == "alpha" else {}
-    env = _make(env_id, action_mode=action_mode, **kwargs)
+    if action_mode == "alpha":
+        kwargs = layer_kwargs(env_id, action="priorities", transition_time=0.3)
+    else:
+        kwargs = layer_kwargs(env_id, action="priority_rates")
+    env = _make(env_id, **kwargs)
     env.reset(seed=3)
     # The force env touches the table after ~2.2 s under 1>2>3: its contact hysteresis and force
     # integrator are then part of the state.
     contact = "Force" in env_id and action_mode == "alpha"
-    lead = [env.encode_action("1>2>3")] * 115 if contact else _actions(env, 4, 0)
+    lead = [env.encode_action(in_order(env))] * 115 if contact else _actions(env, 4, 0)
     _run(env, lead)
     state = env.get_state()
     if contact:
@@ -82,7 +86,7 @@ def test_set_state_applies_edited_entries_and_checks_its_input():
 def test_unstable_simulation_ends_truncated_with_the_penalty(env_id):
     env = _make(env_id)
     env.reset(seed=0, options={"qvel": np.full(env.robot.n_joints, 1e6)})
-    obs, reward, terminated, truncated, info = env.step(env.encode_action("1>2>3"))
+    obs, reward, terminated, truncated, info = env.step(env.encode_action(in_order(env)))
     assert truncated and not terminated
     reason = info["termination_reason"]
     assert "unstable simulation" in reason and "mjWARN_BADQACC" in reason
@@ -98,7 +102,7 @@ def test_unsafe_termination_pays_the_penalty(env_id):
     v = np.zeros(env.robot.n_joints)
     v[0] = 4.0 * env.sim.limits.v_max[0]  # far past the bound, but a stable simulation
     env.reset(seed=0, options={"qvel": v})
-    _, reward, terminated, truncated, info = env.step(env.encode_action("1>2>3"))
+    _, reward, terminated, truncated, info = env.step(env.encode_action(in_order(env)))
     assert terminated and not truncated and "velocity" in info["termination_reason"]
     assert reward == env.failure_penalty
 
@@ -119,10 +123,10 @@ def _fail(*args, **kwargs):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_fallback_limit_truncates(env_id, monkeypatch):
-    env = _make(env_id, max_fallback_ticks=50)  # 20 ticks per step
+    env = _make(env_id, control_substeps=20, max_fallback_ticks=50)  # 20 ticks per step
     env.reset(seed=0)
     monkeypatch.setattr(env.controller, "compute", _fail)
-    a = env.encode_action("1>2>3")
+    a = env.encode_action(in_order(env))
     for _ in range(2):
         _, _, terminated, truncated, info = env.step(a)
         assert info["fallback_ticks"] == 20 and not (terminated or truncated)
@@ -145,7 +149,7 @@ def test_a_solved_tick_restarts_the_fallback_count(monkeypatch):
 
     monkeypatch.setattr(env.controller, "compute", sometimes)
     for _ in range(10):
-        _, _, terminated, truncated, info = env.step(env.encode_action("1>2>3"))
+        _, _, terminated, truncated, info = env.step(env.encode_action(in_order(env)))
         assert not (terminated or truncated) and info["fallback"]
 
 
@@ -153,13 +157,13 @@ def test_real_solver_failures_truncate_and_strict_raises():
     options = {"solver_options": {"max_iter": 1}}
     env = _make("ghc_gym/KukaPrioritySwitch-v1", controller_options=options, max_fallback_ticks=5)
     env.reset(seed=0)
-    _, reward, _, truncated, info = env.step(env.encode_action("1>2>3"))
+    _, reward, _, truncated, info = env.step(env.encode_action(in_order(env)))
     assert truncated and reward == env.failure_penalty
     assert "max_fallback_ticks=5" in info["termination_reason"]
     strict = _make("ghc_gym/KukaPrioritySwitch-v1", controller_options=options, strict=True)
     strict.reset(seed=0)
     with pytest.raises(QPSolveError, match="strict=True"):
-        strict.step(strict.encode_action("1>2>3"))
+        strict.step(strict.encode_action(in_order(strict)))
 
 
 def test_hierarchy_actions_transition_time_survives_pickling():

@@ -14,7 +14,8 @@ import ghc_gym  # noqa: F401 - registers the envs
 from ghc_gym.controller import QPSolveError, parse_hierarchy, transition_alpha
 from ghc_gym.envs import HierarchyActions
 from ghc_gym.envs.actions import PriorityParametrization
-from ghc_gym.envs.registration import ENV_SPECS
+from ghc_gym.envs.registration import ENV_CLASSES, ENV_SPECS
+from tests.helpers import in_order, layer_kwargs
 
 ENV_IDS = sorted(ENV_SPECS)
 
@@ -51,11 +52,12 @@ def test_make_vec(env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_same_seed_and_actions_give_identical_observations(env_id):
     envs = [make(env_id) for _ in range(2)]
-    actions = np.random.default_rng(7).uniform(-1, 1, size=(200, envs[0].action_space.shape[0]))
+    envs[0].action_space.seed(7)
+    actions = [envs[0].action_space.sample() for _ in range(200)]
     obs = [e.reset(seed=11)[0] for e in envs]
     np.testing.assert_array_equal(obs[0], obs[1])
     for a in actions:
-        out = [e.step(a.astype(np.float32)) for e in envs]
+        out = [e.step(a) for e in envs]
         np.testing.assert_array_equal(out[0][0], out[1][0])
         assert out[0][1] == out[1][1]
         if out[0][2] or out[0][3]:
@@ -66,7 +68,7 @@ def test_same_seed_and_actions_give_identical_observations(env_id):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_bad_actions_raise_and_out_of_range_is_clipped(env_id):
-    env = make(env_id)
+    env = make(env_id, **layer_kwargs(env_id, action="priorities", transition_time=None))
     env.reset(seed=0)
     n = env.action_space.shape[0]
     with pytest.raises(ValueError, match="NaN or infinite"):
@@ -260,12 +262,14 @@ def test_pickle_round_trip(env_id):
     import pickle
 
     # A non-default argument of the base class and one of each env's own.
-    env = make(env_id, preset="real", control_substeps=10, initial_hierarchy="3>2>1").unwrapped
+    n = len(ENV_CLASSES[env_id]().task_names)
+    backwards = ">".join(str(k) for k in range(n, 0, -1))  # "3>2>1"
+    env = make(env_id, preset="real", control_substeps=10, initial_hierarchy=backwards).unwrapped
     clone = pickle.loads(pickle.dumps(env))
     assert clone.control_substeps == 10 and clone.preset == "real"
-    assert clone.initial_hierarchy == "3>2>1"
+    assert clone.initial_hierarchy == backwards
     np.testing.assert_array_equal(clone.reset(seed=5)[0], env.reset(seed=5)[0])
-    np.testing.assert_array_equal(clone.alpha, parse_hierarchy("3>2>1", 3))
+    np.testing.assert_array_equal(clone.alpha, parse_hierarchy(backwards, n))
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -273,7 +277,7 @@ def test_iiwa14_robot(env_id):
     env = make(env_id, robot="kuka_iiwa14", preset="real")
     obs, _ = env.reset(seed=0)
     for _ in range(3):
-        obs, _, terminated, _, info = env.step(env.unwrapped.encode_action("1>2>3"))
+        obs, _, terminated, _, info = env.step(env.unwrapped.encode_action(in_order(env)))
     assert np.all(np.isfinite(obs)) and not terminated and not info["fallback"]
 
 
@@ -282,8 +286,10 @@ def test_unknown_reset_options_are_errors(env_id):
     env = make(env_id)
     with pytest.raises(ValueError, match="bogus"):
         env.reset(seed=0, options={"bogus": 1})
-    _, info = env.reset(seed=0, options={"hierarchy": "2>1>3"})
-    np.testing.assert_array_equal(info["alpha"], parse_hierarchy("2>1>3", 3))
+    n = len(env.unwrapped.task_names)
+    order = "2>1>" + ">".join(str(k) for k in range(3, n + 1))  # "2>1>3"
+    _, info = env.reset(seed=0, options={"hierarchy": order})
+    np.testing.assert_array_equal(info["alpha"], parse_hierarchy(order, n))
 
 
 def test_readme_common_arguments_table_matches_signature():

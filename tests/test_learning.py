@@ -75,7 +75,7 @@ def evaluation(tmp_path_factory):
     ]  # fmt: skip
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     subprocess.run(cmd, check=True, cwd=ROOT, env=env, capture_output=True, timeout=600)
-    run = tmp / "logs" / "ppo" / "KukaPrioritySwitch-v1_0"
+    (run,) = (tmp / "logs" / "ppo").glob("ghc_gym-KukaPrioritySwitch-v1_*")  # the zoo's layout
     specs = [f"sb3:{run}", "random", *(f"fixed:{o}" for o in ORDERS)]
     out = tmp / "eval"
     rows = evaluate(

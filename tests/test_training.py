@@ -22,7 +22,12 @@ import ghc_gym  # noqa: E402, F401
 from ghc_gym.cli import main as cli_main  # noqa: E402
 from ghc_gym.schedules import Schedule, SchedulePolicy  # noqa: E402
 from ghc_gym.training.cmaes import PriorityProfile, ProfilePolicy  # noqa: E402
-from ghc_gym.training.config import load_hyperparams, parse_kwargs, parse_overrides  # noqa: E402
+from ghc_gym.training.config import (  # noqa: E402
+    default_conf_file,
+    load_hyperparams,
+    parse_kwargs,
+    parse_overrides,
+)
 from ghc_gym.training.curves import collect_curves, plot_learning_curves, setup_label  # noqa: E402
 from ghc_gym.training.policies import FixedPolicy, ScriptedPolicy, load_policies  # noqa: E402
 
@@ -58,7 +63,15 @@ def _train(algo, log_folder):
         "-v", "0", *extra,
     ]  # fmt: skip
     subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, timeout=300)
-    return log_folder / algo / f"{env_id.split('/')[-1]}_0"
+    if algo == "cmaes":
+        return log_folder / algo / f"{env_id.split('/')[-1]}_0"
+    (run,) = (log_folder / algo).glob(f"{env_id.replace('/', '-')}_*")  # the zoo's layout
+    return run
+
+
+def _name(run):
+    """The zoo's env name of a run folder (``ghc_gym-KukaObstacle-v1`` of ``..._1``)."""
+    return run.name.rsplit("_", 1)[0]
 
 
 @pytest.fixture(scope="module")
@@ -81,24 +94,27 @@ def _evaluate(env_id, policies, out, episodes=2, extra=()):
 
 
 def test_runs_hold_model_statistics_config_and_evaluations(runs):
-    import yaml
+    from ghc_gym.training.train import read_run_config
 
-    _, dirs = runs
+    log, dirs = runs
     for algo in ("ppo", "sac", "td3", "dqn"):
         d = dirs[algo]
-        for name in ("model.zip", "vecnormalize.pkl", "config.yml", "best_model.zip", "evaluations.npz"):
-            assert (d / name).is_file(), (algo, name)
-        assert any((d / "tb").iterdir())
-        config = yaml.safe_load((d / "config.yml").read_text())
-        assert (
-            config["algo"] == algo
-            and config["env_kwargs"] == FAST_KW
-            and config["max_episode_steps"] == STEPS
-        )
+        name = _name(d)
+        for file in (f"{name}.zip", f"{name}/vecnormalize.pkl", f"{name}/config.yml", f"{name}/args.yml"):
+            assert (d / file).is_file(), (algo, file)
+        for file in ("best_model.zip", "evaluations.npz", "timing.json"):
+            assert (d / file).is_file(), (algo, file)
+        assert any((log / "tensorboard" / name).iterdir())
+        config = read_run_config(d)
+        assert config["algo"] == algo and config["env_kwargs"] == FAST_KW
+        assert config["max_episode_steps"] == STEPS and config["seed"] == 0
         assert config["hyperparams"]["gamma"] == 0.99
         evaluations = np.load(d / "evaluations.npz")
         assert evaluations["results"].shape[1] == 2 and np.all(evaluations["ep_lengths"] == STEPS)
-    assert yaml.safe_load((dirs["ppo"] / "config.yml").read_text())["n_envs"] == 2
+        timing = json.loads((d / "timing.json").read_text())
+        assert timing["env_steps"] >= RUNS[algo][2] and 0 < timing["sampling_fraction"] < 1
+        assert timing["sampling_s"] + timing["updates_s"] == pytest.approx(timing["wall_time_s"])
+    assert read_run_config(dirs["ppo"])["hyperparams"]["n_envs"] == 2
     cm = dirs["cmaes"]
     summary = json.loads((cm / "best_profile.json").read_text())
     assert summary["settings"]["population"] == 4 and summary["fitness_seeds"] == [0, 1]
@@ -110,7 +126,7 @@ def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
     _, dirs = runs
     specs = [
         f"sb3:{dirs['ppo']}",
-        f"sb3:{dirs['sac']}/model.zip",
+        f"sb3:{dirs['sac']}/best_model.zip",
         f"cmaes:{dirs['cmaes']}",
         "scripted",
         "fixed:2>1>3",
@@ -122,6 +138,7 @@ def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
     for row in first:
         assert row["episodes"] == 2 and row["length"] == STEPS and np.isfinite(row["return"])
         assert row["return"] < 0 and row["return_std_seeds"] == 0.0
+        assert row["setup"] == ("run" if row["policy"].startswith(("sb3", "cmaes")) else "")
     # The CMA-ES fitness was the mean return over seeds 0 and 1: the evaluation replays it exactly.
     fitness = json.loads((dirs["cmaes"] / "best_profile.json").read_text())["fitness"]
     assert first[2]["return"] == pytest.approx(fitness, rel=1e-12)
@@ -163,9 +180,9 @@ def test_sb3_policy_matches_a_manual_vecnormalize_rollout(runs):
     d = dirs["ppo"]
     env = gym.make(ENV, max_episode_steps=STEPS, **FAST_KW)
     (policy,) = load_policies(f"sb3:{d}", env)
-    venv = VecNormalize.load(str(d / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+    venv = VecNormalize.load(str(d / _name(d) / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
     venv.training = False
-    model = PPO.load(d / "model.zip")
+    model = PPO.load(d / f"{_name(d)}.zip")
     venv.seed(3)
     obs = venv.reset()
     for _ in range(5):
@@ -265,7 +282,10 @@ def test_config_parsing_is_safe_and_zoo_compatible(tmp_path):
     periods: dict[tuple[str, str], float] = {}
     for algo in ("ppo", "sac", "td3", "dqn"):
         for env_id in ghc_gym.envs.registration.ENV_SPECS:
-            hp = load_hyperparams(ROOT / "agents" / "hyperparams" / f"{algo}.yml", env_id)
+            hp = load_hyperparams(default_conf_file(algo), env_id)
+            if env_id in ghc_gym.envs.registration.LATEST_IDS and env_id.endswith("-v2"):
+                # the registered set-up learns as it is: nothing but what the algorithm needs
+                assert not hp.get("env_wrapper") and set(hp.get("env_kwargs") or {}) <= {"action"}
             assert hp["normalize"] == {"norm_obs": True, "norm_reward": True}
             # every set-up discounts over ~2 s of simulated time, whatever its decision rate
             kw = hp.get("env_kwargs") or {}
@@ -317,48 +337,55 @@ def test_learning_curves_keep_set_ups_apart(runs, tmp_path):
 
     import yaml
 
+    from ghc_gym.training.zoo import load_zoo_yaml
+
     log, dirs = runs
     other = tmp_path / "logs"
-    shutil.copytree(dirs["ppo"], other / "ppo" / "KukaObstacle-v1_0")
-    shutil.copytree(dirs["ppo"], other / "real" / "ppo" / "KukaObstacle-v1_0")
-    config_path = other / "real" / "ppo" / "KukaObstacle-v1_0" / "config.yml"
-    config = yaml.safe_load(config_path.read_text())
-    config["env_kwargs"] = {"preset": "real"}
-    config["max_episode_steps"] = None
-    config_path.write_text(yaml.safe_dump(config))
+    shutil.copytree(dirs["ppo"], other / "ppo" / dirs["ppo"].name)
+    shutil.copytree(dirs["ppo"], other / "real" / "ppo" / dirs["ppo"].name)
+    args_path = other / "real" / "ppo" / dirs["ppo"].name / _name(dirs["ppo"]) / "args.yml"
+    args = load_zoo_yaml(args_path)
+    args["env_kwargs"] = {"preset": "real"}
+    args_path.write_text(yaml.safe_dump(args))
     curves = collect_curves(other)
     assert set(curves) == {setup_label(ENV, FAST_KW, STEPS), "ghc_gym/KukaObstacle-v1 {preset: real}"}
     names = sorted(p.name for p in plot_learning_curves(other, tmp_path / "figures"))
     assert "learning_curves_KukaObstacle-v1_preset-real.png" in names and len(names) == 2
 
 
-def test_rl_zoo3_trains_with_the_conf_file_unchanged(tmp_path):
+def test_ghc_gym_train_and_the_zoo_run_the_same_set_up(tmp_path):
+    """``python -m rl_zoo3.train`` with the shipped file and ``ghc-gym train`` train the same model."""
     pytest.importorskip("rl_zoo3")
-    import yaml
+    import torch
 
-    cmd = [
-        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV, "--gym-packages", "ghc_gym",
-        "--conf-file", str(ROOT / "agents" / "hyperparams" / "ppo.yml"), "-n", "128", "--eval-freq", "-1",
-        "--log-folder", str(tmp_path), "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1",
-        "n_envs:1", "--env-kwargs", "control_substeps:5", "timestep:0.004", "--seed", "0",
+    from ghc_gym.training.zoo import load_zoo_yaml
+
+    env_id = "ghc_gym/KukaObstacle-v2"
+    common = ["--seed", "0", "--eval-freq", "-1", "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1"]
+    zoo = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", env_id, "--gym-packages", "ghc_gym",
+        "--conf-file", str(default_conf_file("ppo")), "-n", "128", "-f", str(tmp_path / "zoo"),
+        "--env-kwargs", "max_episode_steps:40", "--num-threads", "1", *common, "n_envs:1",
     ]  # fmt: skip
-    subprocess.run(cmd, check=True, cwd=ROOT, env=ENV_ENV, capture_output=True, timeout=300)
-    (run,) = (tmp_path / "ppo").iterdir()
-    name = "ghc_gym-KukaObstacle-v1"
-    assert run.name.startswith(name) and (run / f"{name}.zip").is_file()
-    assert (run / name / "vecnormalize.pkl").is_file()
+    ours = [
+        sys.executable, "-m", "ghc_gym.cli", "train", "--algo", "ppo", "--env", env_id, "--total-timesteps",
+        "128", "--log-folder", str(tmp_path / "ours"), "--max-episode-steps", "40", "--n-envs", "1",
+        "--eval-freq", "0", "--seed", "0", "--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1",
+        "--no-progress", "-v", "0",
+    ]  # fmt: skip
+    for cmd in (zoo, ours):
+        subprocess.run(cmd, check=True, cwd=tmp_path, env=ENV_ENV, capture_output=True, timeout=300)
+    name = "ghc_gym-KukaObstacle-v2"
+    (zoo_run,) = (tmp_path / "zoo" / "ppo").iterdir()
+    (our_run,) = (tmp_path / "ours" / "ppo").iterdir()
+    assert load_zoo_yaml(zoo_run / name / "config.yml") == load_zoo_yaml(our_run / name / "config.yml")
+    zoo_args, our_args = (load_zoo_yaml(r / name / "args.yml") for r in (zoo_run, our_run))
+    for key in ("algo", "env", "env_kwargs", "seed", "n_timesteps", "conf_file", "gym_packages"):
+        assert zoo_args[key] == our_args[key], key
+    from stable_baselines3 import PPO
 
-    class Loader(yaml.SafeLoader):  # the zoo writes its config as an OrderedDict
-        pass
-
-    Loader.add_constructor(
-        "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
-        lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)),
-    )
-    config = yaml.load((run / name / "config.yml").read_text(), Loader=Loader)
-    assert config["gamma"] == 0.99 and config["n_envs"] == 1 and config["n_steps"] == 64
-    assert config["normalize"] == {"norm_obs": True, "norm_reward": True, "gamma": 0.99}
-    assert config["policy_kwargs"] == {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}
+    a, b = (PPO.load(r / f"{name}.zip", device="cpu").policy.state_dict() for r in (zoo_run, our_run))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)  # the same training
 
 
 def test_episode_series_mark_the_reward_phases(tmp_path):
@@ -401,7 +428,8 @@ def test_cli_errors_are_one_line_and_debug_shows_the_traceback(capsys):
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1 and len(err) == 1
-    assert "no run matches" in err[0] and "models found:" in err[0] and "KukaObstacle-v1_2" in err[0]
+    assert "no run with a model matches" in err[0] and "models found:" in err[0]
+    assert "KukaObstacle-v1_2" in err[0]
     with pytest.raises(FileNotFoundError):
         main(["--debug", "evaluate", "--env", "ghc_gym/KukaObstacle-v1", "--policy", "sb3:nowhere/NoSuch_*"])
     gl = RuntimeError("an OpenGL platform library has not been loaded into this process")
@@ -415,4 +443,4 @@ def test_a_glob_keeps_the_runs_with_a_model_and_says_which_it_left_out(capsys):
     runs = Path(__file__).resolve().parents[1] / "agents" / "results" / "runs" / "ppo"
     policies = load_policies(f"sb3:{runs}/KukaObstacle-v1_*", env)
     assert [p.path.parent.name for p in policies] == ["KukaObstacle-v1_2"]
-    assert "left out the runs without a model.zip" in capsys.readouterr().err
+    assert "left out the matches without a model" in capsys.readouterr().err

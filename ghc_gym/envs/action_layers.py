@@ -115,7 +115,10 @@ class ActionLayer(ABC):
         unknown = sorted(set(options) - set(self.option_defaults))
         if unknown:
             known = sorted(self.option_defaults) or "none"
-            raise TypeError(f"options {unknown} must be options of action={self.name!r}, which takes {known}")
+            raise TypeError(
+                f"options {unknown} must be options of action={self.name!r}, which takes {known} "
+                f"(give {unknown[0]}=None to drop a value the env id registers)"
+            )
         self.context = context
         nt = context.n_tasks
         self._alpha = np.zeros((nt, nt))

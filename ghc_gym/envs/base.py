@@ -46,7 +46,7 @@ from ghc_gym.envs.validation import (
 )
 from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
-__all__ = ["ACTION_MODES", "GHCEnv"]
+__all__ = ["ACTION_MODES", "HIERARCHY_CHOICES", "GHCEnv"]
 
 #: The ``-v1`` names of the priority layers (``action_mode=``), and the layers they select.
 ACTION_MODES = {"alpha": "priorities", "alpha_rate": "priority_rates"}
@@ -57,6 +57,9 @@ MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
 MAX_POLICY_PERIOD = 1.0
 #: Largest rendered frame side [px].
 MAX_FRAME_SIZE = 8192
+#: The hierarchy layer's default choices on the three-task envs: every strict order, and the
+#: first or the second task alone above the third (the other deleted).
+HIERARCHY_CHOICES = ("1>2>3", "1>3>2", "2>1>3", "2>3>1", "3>1>2", "3>2>1", "1>3", "2>3")
 
 
 class GHCEnv(gym.Env, EzPickle):
@@ -81,7 +84,7 @@ class GHCEnv(gym.Env, EzPickle):
         transition_time: eq. 15 transition [s] to a new command (default 0: at once); priority
             and hierarchy layers.
         max_rate: the rate [1/s] an action of +-1 means (default 2); rate layer.
-        hierarchies: the hierarchy layer's choices (default: every strict order).
+        hierarchies: the hierarchy layer's choices (default: the env's :attr:`hierarchy_choices`).
         action_mode: the ``-v1`` names: ``"alpha"`` = ``"priorities"``, ``"alpha_rate"`` =
             ``"priority_rates"``.
         allow_deletion: whether the action can delete (deactivate) the deletable tasks.
@@ -130,6 +133,8 @@ class GHCEnv(gym.Env, EzPickle):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
     #: Step limit of the env's registered ids (registration reads it) and of direct construction.
     default_episode_steps: ClassVar[int] = 1000
+    #: The hierarchy layer's choices when ``hierarchies`` is not given (None: every strict order).
+    hierarchy_choices: ClassVar[tuple[str, ...] | None] = None
 
     def __new__(cls, *args: Any, **kwargs: Any) -> GHCEnv:
         """Record the constructor arguments for pickling."""
@@ -239,6 +244,8 @@ class GHCEnv(gym.Env, EzPickle):
             self.robot.n_joints,
             self.sim.limits.tau_max,
         )
+        if action == "hierarchies" and hierarchies is None and self.hierarchy_choices is not None:
+            given["hierarchies"] = list(self.hierarchy_choices)
         self.action_layer: ActionLayer = make_action_layer(
             action, context, **{k: v for k, v in given.items() if v is not None}
         )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -16,7 +17,7 @@ from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_real, check_string, check_vector
 
-__all__ = ["OBSTACLE_NAMES", "KukaCrossingEnv", "Sweep"]
+__all__ = ["CROSSING_HIERARCHIES", "OBSTACLE_NAMES", "KukaCrossingEnv", "Sweep"]
 
 #: The two obstacles, in task order (``avoid_a`` is task 1, ``avoid_b`` task 2).
 OBSTACLE_NAMES = ("a", "b")
@@ -24,6 +25,15 @@ OBSTACLE_RADIUS = 0.07
 #: Clearance [m] up to which the observation reports the arm's distance to each sphere.
 MAX_CLEARANCE = 0.5
 MIN_TICKS_PER_PERIOD = 100
+#: The hierarchy layer's choices on ``KukaCrossing-v1``: the 24 strict orders, then the
+#: end effector alone above the posture and each avoidance alone above them (the rule's
+#: hierarchies with deletions).
+CROSSING_HIERARCHIES = (
+    *(">".join(map(str, p)) for p in itertools.permutations((1, 2, 3, 4))),
+    "3>4",
+    "1>3>4",
+    "2>3>4",
+)
 #: Where the target is drawn [m] (the obstacle env's box).
 TARGET_LOW, TARGET_HIGH = (0.35, -0.2, 0.45), (0.55, 0.2, 0.65)
 
@@ -165,6 +175,7 @@ class KukaCrossingEnv(GHCEnv):
     """
 
     default_episode_steps = 1000
+    hierarchy_choices = CROSSING_HIERARCHIES
 
     def __init__(
         self,

@@ -9,7 +9,7 @@ import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import HybridForcePositionTask
-from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.base import HIERARCHY_CHOICES, GHCEnv
 from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
@@ -105,10 +105,10 @@ class KukaForceEnv(GHCEnv):
     4      active[elbow]         [-1, 1]
     =====  ====================  =======
 
-    **Episode end.** Truncated after 500 steps (10 s). Terminated on unsafe joint states or a
-    contact force above 20 times the desired force; truncated early on a failure. An early end
-    pays ``failure_penalty`` = -10 sum(reward_weights) x the episode's step limit
-    (:attr:`episode_limit`; -10500 with the defaults).
+    **Episode end.** Truncated after 500 steps (10 s; ``-v2``: 100 steps of 0.1 s). Terminated on
+    unsafe joint states or a contact force above 20 times the desired force; truncated early on a
+    failure. An early end pays ``failure_penalty`` = -10 sum(reward_weights) x the episode's step
+    limit (:attr:`episode_limit`; -10500 with the defaults).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``desired_force`` [N],
     ``contact_threshold`` [N], ``reward_weights``, ``target`` ((x, y) on the table [m]) and
@@ -117,12 +117,20 @@ class KukaForceEnv(GHCEnv):
     distance from the base axis: 2.5 N under ``paper`` at the default target);
     ``contact_threshold`` in (0, desired_force); ``reward_weights`` non-negative, not all 0.
 
-    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
-    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
-    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
+    **Version history.** ``-v2`` (current): registered with the learning set-up
+    (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
+    decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
+    :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with
+    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.005,
+    :mod:`~ghc_gym.envs.smoothness`); 100 steps (10 s, as before). ``-v1``: the class defaults (1
+    kHz control, a decision every 20 ms, continuous priorities, no torque-rate term); the
+    observation ends with the time since the reset [s]; an episode that ends early pays
+    ``failure_penalty``; failures truncate; every argument is checked (see
+    :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     default_episode_steps = 500
+    hierarchy_choices = HIERARCHY_CHOICES
 
     def __init__(
         self,

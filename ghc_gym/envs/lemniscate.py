@@ -100,18 +100,25 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
     4      active[elbow]         [-1, 1]
     =====  ====================  =======
 
-    **Episode end.** Truncated after 2500 steps (50 s, eight orbits); unsafe states terminate,
-    failures truncate early; an early end pays ``failure_penalty`` = -10 x the episode's step
-    limit (:attr:`episode_limit`; -25000 with the defaults).
+    **Episode end.** Truncated after 2500 steps (50 s, eight orbits; ``-v2``: 500 steps of 0.1 s);
+    unsafe states terminate, failures truncate early; an early end pays ``failure_penalty`` = -10 x
+    the episode's step limit (:attr:`episode_limit`; -25000 with the defaults).
 
     **Arguments.** Those of the priority-switching env (``error_scales`` default
     (0.02, 0.1, 1.0)), plus ``center`` [m], ``size`` [m] (in (0, 1]) and ``period`` [s] (at
     least 100 control ticks). Reset targets: ``elbow`` and ``posture`` (the end effector's
     follows the lemniscate).
 
-    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
-    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
-    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
+    **Version history.** ``-v2`` (current): registered with the learning set-up
+    (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
+    decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
+    :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with
+    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.005,
+    :mod:`~ghc_gym.envs.smoothness`); 500 steps (50 s, as before). ``-v1``: the class defaults (1
+    kHz control, a decision every 20 ms, continuous priorities, no torque-rate term); the
+    observation ends with the time since the reset [s]; an episode that ends early pays
+    ``failure_penalty``; failures truncate; every argument is checked (see
+    :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     def __init__(

@@ -10,7 +10,7 @@ import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task
 from ghc_gym.controller.contact_tasks import DistanceTask
-from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.base import HIERARCHY_CHOICES, GHCEnv
 from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
@@ -80,9 +80,9 @@ class KukaObstacleEnv(GHCEnv):
     4      active[ee]            [-1, 1]
     =====  ====================  =======
 
-    **Episode end.** Truncated after 1000 steps (20 s); unsafe joint states terminate, failures
-    truncate early; an early end pays ``failure_penalty`` =
-    -(10 sum(reward_weights) + collision_penalty) x the episode's step limit (:attr:`episode_limit`;
+    **Episode end.** Truncated after 1000 steps (20 s; ``-v2``: 200 steps of 0.1 s); unsafe joint
+    states terminate, failures truncate early; an early end pays ``failure_penalty`` = -(10
+    sum(reward_weights) + collision_penalty) x the episode's step limit (:attr:`episode_limit`;
     -60500 with the defaults).
 
     **Arguments.** Those of :class:`~ghc_gym.envs.base.GHCEnv`, plus ``obstacle`` ("random" or
@@ -91,12 +91,20 @@ class KukaObstacleEnv(GHCEnv):
     100 control ticks, ``safe_distance`` in (0.09, 1] m (above the sphere's plus the tool's
     radius), ``collision_penalty`` >= 0, ``reward_weights`` non-negative, not all 0.
 
-    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
-    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
-    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
+    **Version history.** ``-v2`` (current): registered with the learning set-up
+    (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
+    decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
+    :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with
+    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.005,
+    :mod:`~ghc_gym.envs.smoothness`); 200 steps (20 s, as before). ``-v1``: the class defaults (1
+    kHz control, a decision every 20 ms, continuous priorities, no torque-rate term); the
+    observation ends with the time since the reset [s]; an episode that ends early pays
+    ``failure_penalty``; failures truncate; every argument is checked (see
+    :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
     """
 
     default_episode_steps = 1000
+    hierarchy_choices = HIERARCHY_CHOICES
 
     def __init__(
         self,

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from ghc_gym.controller import FramePositionTask, PostureTask, Task, parse_hierarchy
-from ghc_gym.envs.base import GHCEnv
+from ghc_gym.envs.base import HIERARCHY_CHOICES, GHCEnv
 from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
 from ghc_gym.envs.validation import check_choice, check_mapping, check_real, check_string, check_vector
@@ -82,9 +82,9 @@ class KukaPrioritySwitchEnv(GHCEnv):
     4      active[elbow]         [-1, 1]
     =====  ====================  =======
 
-    **Episode end.** Truncated after 2500 steps (50 s: the paper's five 10 s phases); terminated
-    if a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound;
-    truncated early on a failure (see :class:`~ghc_gym.envs.base.GHCEnv`). An early end pays
+    **Episode end.** Truncated after 2500 steps (50 s: the paper's five 10 s phases); terminated if
+    a joint leaves its range by more than 0.05 rad or exceeds twice its velocity bound; truncated
+    early on a failure (see :class:`~ghc_gym.envs.base.GHCEnv`). An early end pays
     ``failure_penalty`` = -10 (the lowest step reward) x the episode's step limit
     (:attr:`episode_limit`; -25000 with the defaults).
 
@@ -95,12 +95,22 @@ class KukaPrioritySwitchEnv(GHCEnv):
     ``posture``; other names raise). ``phase_duration`` is at least one env step and
     ``error_scales`` positive.
 
-    **Version history.** ``-v1`` (current): the observation ends with the time since the reset
-    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
-    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
+    **Version history.** ``-v2`` (current): registered with the learning set-up
+    (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
+    decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
+    :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with
+    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.005,
+    :mod:`~ghc_gym.envs.smoothness`); 500 steps (50 s, as before).
+    ``ghc_gym/KukaPrioritySwitchRandom-v1`` is ``-v2`` with ``phase_hierarchies="random"`` (a random
+    strict order rewarded in each phase). ``-v1``: the class defaults (1 kHz control, a decision
+    every 20 ms, continuous priorities, no torque-rate term); the observation ends with the time
+    since the reset [s]; an episode that ends early pays ``failure_penalty``; failures truncate;
+    every argument is checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release,
+    without these.
     """
 
     default_episode_steps = 2500
+    hierarchy_choices = HIERARCHY_CHOICES
 
     def __init__(
         self,

@@ -33,7 +33,6 @@ __all__ = [
     "ENV_VERSIONS",
     "LATEST_IDS",
     "LEARNING_SETUP",
-    "HIERARCHY_CHOICES",
     "EnvVersion",
     "register_envs",
 ]
@@ -44,9 +43,6 @@ __all__ = [
 LEARNING_SETUP: Mapping[str, Any] = MappingProxyType(
     {"timestep": 0.004, "control_substeps": 25, "transition_time": 0.1, "torque_rate_weight": 0.005}
 )
-#: The hierarchy layer's choices on the ``-v2`` ids with a discrete action: every strict order,
-#: and the end-effector or elbow task alone above the posture (a deletion).
-HIERARCHY_CHOICES = ("1>2>3", "1>3>2", "2>1>3", "2>3>1", "3>1>2", "3>2>1", "1>3", "2>3")
 #: Decision period of the ``-v2`` ids [s].
 _V2_PERIOD = LEARNING_SETUP["timestep"] * LEARNING_SETUP["control_substeps"]
 #: Decision period of the classes' defaults (the ``-v1`` ids) [s].
@@ -82,16 +78,14 @@ ENV_VERSIONS: dict[str, EnvVersion] = {
     "ghc_gym/KukaLemniscate-v1": _v1(KukaLemniscateEnv),
     "ghc_gym/KukaForce-v1": _v1(KukaForceEnv),
     "ghc_gym/KukaObstacle-v1": _v1(KukaObstacleEnv),
-    "ghc_gym/KukaPrioritySwitch-v2": _v2(
-        KukaPrioritySwitchEnv, action="hierarchies", hierarchies=HIERARCHY_CHOICES
-    ),
+    "ghc_gym/KukaPrioritySwitch-v2": _v2(KukaPrioritySwitchEnv, action="hierarchies"),
     "ghc_gym/KukaPrioritySwitchRandom-v1": _v2(
-        KukaPrioritySwitchEnv, action="hierarchies", hierarchies=HIERARCHY_CHOICES, phase_hierarchies="random"
+        KukaPrioritySwitchEnv, action="hierarchies", phase_hierarchies="random"
     ),
-    "ghc_gym/KukaLemniscate-v2": _v2(KukaLemniscateEnv, action="hierarchies", hierarchies=HIERARCHY_CHOICES),
-    "ghc_gym/KukaForce-v2": _v2(KukaForceEnv, action="priorities"),
-    "ghc_gym/KukaObstacle-v2": _v2(KukaObstacleEnv, action="priorities"),
-    "ghc_gym/KukaCrossing-v1": _v2(KukaCrossingEnv, action="priorities"),
+    "ghc_gym/KukaLemniscate-v2": _v2(KukaLemniscateEnv, action="hierarchies"),
+    "ghc_gym/KukaForce-v2": _v2(KukaForceEnv, action="hierarchies"),
+    "ghc_gym/KukaObstacle-v2": _v2(KukaObstacleEnv, action="hierarchies"),
+    "ghc_gym/KukaCrossing-v1": _v2(KukaCrossingEnv, action="hierarchies"),
 }
 
 #: id -> env class.

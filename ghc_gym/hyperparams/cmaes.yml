@@ -32,3 +32,25 @@ ghc_gym/KukaLemniscate-v1:
 ghc_gym/KukaForce-v1:
   <<: *cmaes
   n_basis: 5
+
+# The -v2 ids and KukaCrossing-v1: a profile commands continuous priorities, so CMA-ES sets the
+# priority layer (the same eq. 15 transition of 0.1 s); 40 generations.
+ghc_gym/KukaObstacle-v2: &cmaes_v2
+  <<: *cmaes
+  env_kwargs:
+    action: priorities
+
+ghc_gym/KukaPrioritySwitch-v2:
+  <<: *cmaes_v2
+
+ghc_gym/KukaPrioritySwitchRandom-v1:
+  <<: *cmaes_v2
+
+ghc_gym/KukaLemniscate-v2:
+  <<: *cmaes_v2
+
+ghc_gym/KukaForce-v2:
+  <<: *cmaes_v2
+
+ghc_gym/KukaCrossing-v1:
+  <<: *cmaes_v2

@@ -37,3 +37,26 @@ ghc_gym/KukaLemniscate-v1:
 ghc_gym/KukaForce-v1:
   <<: *dqn
   n_timesteps: !!float 3e5
+
+# The -v2 ids and KukaCrossing-v1 register the hierarchy layer DQN acts on: no wrapper. A
+# decision every 0.1 s: gamma 0.95 is a ~2 s horizon.
+ghc_gym/KukaObstacle-v2: &dqn_v2
+  <<: *dqn
+  n_timesteps: !!float 3e5
+  gamma: 0.95
+  env_wrapper: null
+
+ghc_gym/KukaPrioritySwitch-v2:
+  <<: *dqn_v2
+
+ghc_gym/KukaPrioritySwitchRandom-v1:
+  <<: *dqn_v2
+
+ghc_gym/KukaLemniscate-v2:
+  <<: *dqn_v2
+
+ghc_gym/KukaForce-v2:
+  <<: *dqn_v2
+
+ghc_gym/KukaCrossing-v1:
+  <<: *dqn_v2

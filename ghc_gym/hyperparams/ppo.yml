@@ -73,3 +73,7 @@ ghc_gym/KukaLemniscate-v2:
 
 ghc_gym/KukaForce-v2:
   <<: *ppo_v2
+
+ghc_gym/KukaCrossing-v1:
+  <<: *ppo_v2
+  n_timesteps: !!float 1e6

@@ -31,3 +31,28 @@ ghc_gym/KukaLemniscate-v1:
 ghc_gym/KukaForce-v1:
   <<: *sac
   n_timesteps: !!float 3e5
+
+# The -v2 ids and KukaCrossing-v1 (a decision every 0.1 s: gamma 0.95 is a ~2 s horizon). They
+# register a discrete hierarchy layer; SAC acts on continuous priorities, so it sets the priority
+# layer (the same eq. 15 transition of 0.1 s).
+ghc_gym/KukaObstacle-v2: &sac_v2
+  <<: *sac
+  n_timesteps: !!float 1e5
+  gamma: 0.95
+  env_kwargs:
+    action: priorities
+
+ghc_gym/KukaPrioritySwitch-v2:
+  <<: *sac_v2
+
+ghc_gym/KukaPrioritySwitchRandom-v1:
+  <<: *sac_v2
+
+ghc_gym/KukaLemniscate-v2:
+  <<: *sac_v2
+
+ghc_gym/KukaForce-v2:
+  <<: *sac_v2
+
+ghc_gym/KukaCrossing-v1:
+  <<: *sac_v2

@@ -33,3 +33,27 @@ ghc_gym/KukaLemniscate-v1:
 ghc_gym/KukaForce-v1:
   <<: *td3
   n_timesteps: !!float 3e5
+
+# The -v2 ids and KukaCrossing-v1 (a decision every 0.1 s: gamma 0.95 is a ~2 s horizon). TD3
+# acts on continuous priorities, so it sets the priority layer (the same eq. 15 transition).
+ghc_gym/KukaObstacle-v2: &td3_v2
+  <<: *td3
+  n_timesteps: !!float 1e5
+  gamma: 0.95
+  env_kwargs:
+    action: priorities
+
+ghc_gym/KukaPrioritySwitch-v2:
+  <<: *td3_v2
+
+ghc_gym/KukaPrioritySwitchRandom-v1:
+  <<: *td3_v2
+
+ghc_gym/KukaLemniscate-v2:
+  <<: *td3_v2
+
+ghc_gym/KukaForce-v2:
+  <<: *td3_v2
+
+ghc_gym/KukaCrossing-v1:
+  <<: *td3_v2

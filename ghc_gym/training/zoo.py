@@ -116,8 +116,7 @@ def _timed_manager(base: type) -> type:
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Timer(BaseCallback):
-        """Wall time of the rollouts (env steps, and the evaluation episodes run inside them) and of
-        everything between them (gradient updates)."""
+        """Wall time of the rollouts (with the evaluations inside them) and of the updates between."""
 
         def __init__(self) -> None:
             super().__init__()
