@@ -482,6 +482,7 @@ class GHCEnv(gym.Env, EzPickle):
             "slack_max": record.slack_max,
             "max_torque_ratio": record.tau_ratio,
             "torque_rate": smoothness.torque_rate,
+            "torque_variation": smoothness.variation,
             "jerk": smoothness.jerk,
             "reward_terms": terms,
             "fallback": record.fallback_ticks > 0,

@@ -99,7 +99,7 @@ class KukaPrioritySwitchEnv(GHCEnv):
     (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
     decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
     :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with
-    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.005,
+    an eq. 15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.03,
     :mod:`~ghc_gym.envs.smoothness`); 500 steps (50 s, as before).
     ``ghc_gym/KukaPrioritySwitchRandom-v1`` is ``-v2`` with ``phase_hierarchies="random"`` (a random
     strict order rewarded in each phase). ``-v1``: the class defaults (1 kHz control, a decision

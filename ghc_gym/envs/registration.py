@@ -41,7 +41,7 @@ __all__ = [
 #: "Learning set-ups"): 250 Hz control, a decision every 0.1 s, an eq. 15 transition over the
 #: whole decision period, the torque-rate reward term.
 LEARNING_SETUP: Mapping[str, Any] = MappingProxyType(
-    {"timestep": 0.004, "control_substeps": 25, "transition_time": 0.1, "torque_rate_weight": 0.005}
+    {"timestep": 0.004, "control_substeps": 25, "transition_time": 0.1, "torque_rate_weight": 0.03}
 )
 #: Decision period of the ``-v2`` ids [s].
 _V2_PERIOD = LEARNING_SETUP["timestep"] * LEARNING_SETUP["control_substeps"]

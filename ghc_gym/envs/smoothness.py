@@ -5,9 +5,11 @@ hierarchy every step makes the torque jump at one tick, and only a per-tick meas
 
 - **Torque rate.** ``r_k = (tau_k - tau_{k-1}) / (tau_max dt)`` per joint [1/s] (the fraction of
   the torque range per second). The reward term of an env built with ``torque_rate_weight = w > 0``
-  is ``-w min(mean_k |r_k|^2 / R^2, 10)`` over the step's ticks, with ``R =``
-  :data:`TORQUE_RATE_SCALE` (the whole range in 0.1 s): a smooth motion pays almost nothing, a
-  torque that jumps between two ticks pays a lot (the rate scales with ``1 / dt``).
+  is ``-w min(sum_k dt |r_k|_1, 10)`` over the step's ticks: the integral of the absolute torque
+  rate over the step, in torque ranges (the torque's total variation). It charges every change
+  of the torque by its size, however fast: a policy that switches the hierarchy back and forth
+  pays for each switch, a steady one pays only for the motion the task needs. ``info`` also has
+  ``torque_rate``, the root mean square of ``|r_k|`` over the step's ticks [1/s].
 - **Joint jerk.** ``sum_k |qdd_k - qdd_{k-1}|_1`` over the step's ticks [rad/s^2]: summed over an
   episode it is the integral of the absolute joint jerk over time.
 
@@ -20,11 +22,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_TORQUE_RATE_TERM", "TORQUE_RATE_SCALE", "SmoothnessMeter"]
+__all__ = ["MAX_TORQUE_RATE_TERM", "SmoothnessMeter"]
 
-#: Torque rate [1/s] whose square is one unit of the reward term: the whole range in 0.1 s.
-TORQUE_RATE_SCALE = 10.0
-#: Bound of the normalized mean squared rate in the reward term (it sets the worst step).
+#: Bound of the step's torque variation in the reward term [torque ranges] (it sets the worst step).
 MAX_TORQUE_RATE_TERM = 10.0
 
 
@@ -38,7 +38,6 @@ class SmoothnessMeter:
 
     def __init__(self, tau_max: np.ndarray, dt: float) -> None:
         self._inverse_tau_max = 1.0 / np.asarray(tau_max, dtype=float)
-        self._rate_factor = 1.0 / (dt * dt * TORQUE_RATE_SCALE * TORQUE_RATE_SCALE)
         self._inverse_dt = 1.0 / dt
         self.reset()
 
@@ -52,6 +51,9 @@ class SmoothnessMeter:
         """Clear the sums of the step."""
         self._rate_sq = 0.0
         self._ticks = 0
+        #: The step's torque variation ``sum_k |tau_k - tau_{k-1}|_1 / tau_max`` [torque ranges].
+        self.variation = 0.0
+        #: The step's joint jerk ``sum_k |qdd_k - qdd_{k-1}|_1`` [rad/s^2].
         self.jerk = 0.0
 
     def tick(self, tau: np.ndarray, qacc: np.ndarray) -> None:
@@ -60,6 +62,7 @@ class SmoothnessMeter:
         if self._tau is not None:
             d = tau - self._tau
             self._rate_sq += float(d.dot(d))
+            self.variation += float(np.abs(d).sum())
             self._ticks += 1
             self.jerk += float(np.abs(qacc - self._qacc).sum())
         self._tau, self._qacc = tau, qacc
@@ -72,10 +75,8 @@ class SmoothnessMeter:
         return float(np.sqrt(self._rate_sq / self._ticks)) * self._inverse_dt
 
     def term(self, weight: float) -> float:
-        """The step's reward term ``-weight min(mean |r|^2 / R^2, 10)``."""
-        if not self._ticks:
-            return 0.0
-        return -weight * min(self._rate_sq / self._ticks * self._rate_factor, MAX_TORQUE_RATE_TERM)
+        """The step's reward term ``-weight min(variation, 10)``."""
+        return -weight * min(self.variation, MAX_TORQUE_RATE_TERM)
 
     def get_state(self) -> dict[str, Any]:
         """The previous tick (what the next step's first tick compares with)."""

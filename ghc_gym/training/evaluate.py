@@ -11,8 +11,9 @@ Columns: ``return`` (mean, ``std_seeds`` across training seeds, ``std_episodes``
 mean error norm over the episode's steps [m or rad]; ``limit_activity``, the fraction of steps in
 which a joint bound was active; ``jerk``, the joint-jerk integral
 ``sum_k ||q''_k - q''_{k-1}||_1`` over every control tick [rad/s^2]; ``torque_rate``, the root
-mean square torque rate of the ticks [1/s of the torque range] (both from
-:mod:`~ghc_gym.envs.smoothness`); ``fallbacks``, steps in which a QP
+mean square torque rate of the ticks [1/s of the torque range]; ``torque_variation``, the
+episode's torque variation [torque ranges] (all three from :mod:`~ghc_gym.envs.smoothness`);
+``fallbacks``, steps in which a QP
 failed; ``length``, steps per episode. ``results.json`` also holds every episode's return
 (``episode_returns[spec][policy][episode]``), for paired comparisons on the shared seeds.
 """
@@ -65,7 +66,7 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
     base = env.unwrapped
     obs, info = env.reset(seed=seed)
     names = list(base.task_names)
-    total, steps, limits, fallbacks, jerk, rate_sq = 0.0, 0, 0, 0, 0.0, 0.0
+    total, steps, limits, fallbacks, jerk, rate_sq, variation = 0.0, 0, 0, 0, 0.0, 0.0, 0.0
     errors = np.zeros(len(names))
     series: dict[str, list] = {"time": [], "alpha": [], "errors": []}
     if frames is not None:
@@ -83,6 +84,7 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         fallbacks += bool(info["fallback"])
         jerk += info["jerk"]
         rate_sq += info["torque_rate"] ** 2
+        variation += info["torque_variation"]
         if record:
             series["time"].append(info["time"])
             series["alpha"].append(np.asarray(info["alpha"]).ravel())
@@ -100,6 +102,7 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         "limit_activity": limits / steps,
         "jerk": jerk,
         "torque_rate": float(np.sqrt(rate_sq / steps)),
+        "torque_variation": variation,
         "fallbacks": fallbacks,
         "length": steps,
     }

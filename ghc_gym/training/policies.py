@@ -71,8 +71,13 @@ class FixedPolicy:
         if (hierarchy is None) == (params is None):
             raise ValueError("give exactly one of hierarchy and params")
         if hierarchy is not None:
-            self.action = base.encode_action(hierarchy)
+            self.action = np.asarray(base.encode_action(hierarchy))
         else:
+            if not hasattr(base.action_layer, "parametrization"):
+                raise ValueError(
+                    f"constant priority values need a priority layer; this env has action="
+                    f"{base.action_layer.name!r} (give env kwargs {{action: priorities}})"
+                )
             p = np.asarray(params, dtype=float)
             size = base.parametrization.size
             n_pairs = len(base.parametrization.pairs) if base.parametrization.kind == "pairwise" else size
@@ -119,7 +124,7 @@ class ScriptedPolicy:
     def _action(self, row: np.ndarray) -> np.ndarray:
         h = self.base.scripted_hierarchy(row, **self.parameters)
         if h not in self._cache:
-            self._cache[h] = self.base.encode_action(h)
+            self._cache[h] = np.asarray(self.base.encode_action(h))
         return self._cache[h]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
@@ -130,7 +135,7 @@ class ScriptedPolicy:
 
 
 class RandomPolicy:
-    """Uniform random actions in ``[-1, 1]``, reproducible through :meth:`reset`.
+    """Uniform random actions (in the box, or among the discrete choices), reproducible per episode.
 
     Args:
         action_space: the env's action space.
@@ -148,8 +153,12 @@ class RandomPolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Return ``(action, state)``."""
         obs, single = _batched(observation)
-        shape = (len(obs), *self.action_space.shape)
-        actions = self.rng.uniform(self.action_space.low, self.action_space.high, shape).astype(np.float32)
+        if isinstance(self.action_space, gym.spaces.Discrete):
+            actions = self.rng.integers(0, self.action_space.n, len(obs)) + self.action_space.start
+        else:
+            shape = (len(obs), *self.action_space.shape)
+            low, high = self.action_space.low, self.action_space.high
+            actions = self.rng.uniform(low, high, shape).astype(np.float32)
         return (actions[0] if single else actions), state
 
 
