@@ -120,7 +120,10 @@ def test_rate_layer_integrates_every_tick():
 
 
 def test_v1_action_mode_selects_the_same_layers():
-    assert gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha_rate").unwrapped.action_layer.name == "priority_rates"
+    assert (
+        gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha_rate").unwrapped.action_layer.name
+        == "priority_rates"
+    )
     assert gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha").unwrapped.action_mode == "alpha"
     with pytest.raises(ValueError, match="contradicts"):
         gym.make("ghc_gym/KukaObstacle-v1", action_mode="alpha_rate", action="hierarchies")

@@ -361,7 +361,16 @@ def test_ghc_gym_train_and_the_zoo_run_the_same_set_up(tmp_path):
     from ghc_gym.training.zoo import load_zoo_yaml
 
     env_id = "ghc_gym/KukaObstacle-v2"
-    common = ["--seed", "0", "--eval-freq", "-1", "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1"]
+    common = [
+        "--seed",
+        "0",
+        "--eval-freq",
+        "-1",
+        "--hyperparams",
+        "n_steps:64",
+        "batch_size:64",
+        "n_epochs:1",
+    ]
     zoo = [
         sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", env_id, "--gym-packages", "ghc_gym",
         "--conf-file", str(default_conf_file("ppo")), "-n", "128", "-f", str(tmp_path / "zoo"),

@@ -7,7 +7,10 @@ over the episodes, with the std across them and the std over all episodes. Every
 deterministic function of the policies and seeds (no wall times), so the same evaluation gives
 the same table.
 
-Columns: ``return`` (mean, ``std_seeds`` across training seeds, ``std_episodes``); per task the
+Columns: ``iqm``, the interquartile mean of the policy's returns over its training seeds and
+episodes, with ``iqm_low`` and ``iqm_high``, the 95 % stratified-bootstrap interval of a policy
+with two or more training seeds (:mod:`ghc_gym.training.statistics`); ``return`` (mean,
+``std_seeds`` across training seeds, ``std_episodes``); per task the
 mean error norm over the episode's steps [m or rad]; ``limit_activity``, the fraction of steps in
 which a joint bound was active; ``jerk``, the joint-jerk integral
 ``sum_k ||q''_k - q''_{k-1}||_1`` over every control tick [rad/s^2]; ``torque_rate``, the root
@@ -34,6 +37,7 @@ import numpy as np
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
 from ghc_gym.training.policies import RunSetup, load_policies, spec_setup
+from ghc_gym.training.statistics import summarize
 
 __all__ = ["add_evaluate_arguments", "evaluate", "main", "run_episode"]
 
@@ -111,10 +115,14 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
 
 def _summarize(label: str, per_policy: list[list[dict[str, float]]]) -> dict[str, Any]:
     returns = np.array([[m["return"] for m in eps] for eps in per_policy])
+    stats = summarize(returns)
     row: dict[str, Any] = {
         "policy": label,
         "seeds": len(per_policy),
         "episodes": int(returns.size),
+        "iqm": stats.iqm,
+        "iqm_low": "" if stats.low is None else stats.low,
+        "iqm_high": "" if stats.high is None else stats.high,
         "return": float(returns.mean(axis=1).mean()),
         "return_std_seeds": float(returns.mean(axis=1).std()),
         "return_std_episodes": float(returns.std()),
