@@ -245,12 +245,13 @@ def test_readme_env_table_matches_registry():
             rows[m.group(1)] = [c.strip() for c in m.group(2).split("|")]
     assert sorted(rows) == ENV_IDS
     for env_id, cells in rows.items():
-        tasks, pairwise, full, obs, steps, rates = cells
+        tasks, action, obs, steps, rates = cells
         env = make(env_id)
         base = env.unwrapped
         assert tasks == ", ".join(base.task_names)
-        assert int(pairwise) == env.action_space.shape[0]
-        assert int(full) == make(env_id, parametrization="full").action_space.shape[0]
+        space = env.action_space
+        size = f"Discrete({space.n})" if hasattr(space, "n") else f"Box({space.shape[0]})"
+        assert action == f"{base.action_layer.name}, {size}"
         assert int(obs) == env.observation_space.shape[0]
         max_steps = env.spec.max_episode_steps
         assert steps.startswith(f"{max_steps} ") and f"({max_steps * base.dt:g} s)" in steps
