@@ -44,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per threshold (default: 20)")
     parser.add_argument("--seed", type=int, default=500, help="first selection seed (default: 500)")
     parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument(
+        "--reuse", action="store_true", help="read an env's table if it holds these specs and seeds already"
+    )
     args = parser.parse_args(argv)
     limit_threads()
     out = Path(args.out)
@@ -53,8 +56,13 @@ def main(argv: list[str] | None = None) -> int:
         name, grid = GRIDS[env_id]
         specs = [f"scripted:{name}={value:g}" for value in grid] if name else ["scripted"]
         folder = out / env_id.split("/")[-1]
-        evaluate(specs, env_id, episodes=args.episodes, seed=args.seed, out=folder, figures=False)
-        table = json.loads((folder / "results.json").read_text())
+        seeds = list(range(args.seed, args.seed + args.episodes))
+        table = (
+            json.loads((folder / "results.json").read_text()) if (folder / "results.json").is_file() else {}
+        )
+        if not (args.reuse and table.get("seeds") == seeds and set(specs) <= set(table["episode_returns"])):
+            evaluate(specs, env_id, episodes=args.episodes, seed=args.seed, out=folder, figures=False)
+            table = json.loads((folder / "results.json").read_text())
         scores = {spec: iqm(table["episode_returns"][spec]) for spec in specs}
         best = max(scores, key=scores.get)
         row = next(r for r in table["results"] if r["policy"] == best)

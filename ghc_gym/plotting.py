@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ghc_gym.experiments.recording import Recording
+if TYPE_CHECKING:
+    from ghc_gym.experiments.recording import Recording
 from ghc_gym.schedules import Schedule
 
 __all__ = ["PRESET_LABEL", "mark_phases", "plot_alphas", "plot_errors", "pyplot", "save"]

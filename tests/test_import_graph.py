@@ -1,5 +1,6 @@
 """The package's import graph has no cycle, counting imports inside functions too (a lazy import
-that only dodges a cycle still is one)."""
+that only dodges a cycle still is one) and the packages whose ``__init__`` an import runs; imports
+under ``if TYPE_CHECKING:`` never run and do not count."""
 
 import ast
 from pathlib import Path
@@ -14,6 +15,20 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+def _runtime_nodes(tree: ast.AST):
+    """Every node of ``tree`` except those under ``if TYPE_CHECKING:`` (never run)."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        for child in ast.iter_child_nodes(node):
+            test = getattr(child, "test", None)
+            if isinstance(child, ast.If) and getattr(test, "id", getattr(test, "attr", "")) == "TYPE_CHECKING":
+                stack.extend(child.orelse)
+                continue
+            stack.append(child)
+
+
 def import_graph() -> dict[str, set[str]]:
     """Module -> the ghc_gym modules it imports (a name imported from a package that is a
     submodule of it counts as that submodule)."""
@@ -22,7 +37,7 @@ def import_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for name, path in sources.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in _runtime_nodes(ast.parse(path.read_text())):
             targets = []
             if isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
@@ -32,6 +47,9 @@ def import_graph() -> dict[str, set[str]]:
                     anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
                     base = ".".join([*anchor, base] if base else anchor)
                 targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+            # importing a.b.c runs the packages' __init__ first: a.b is imported too
+            parents = {t.rsplit(".", k)[0] for t in targets for k in range(1, t.count(".") + 1)}
+            targets = [*targets, *(p for p in parents if p.startswith("ghc_gym.") and p != package)]
             graph[name].update(t for t in targets if t in modules and t != name)
     return graph
 

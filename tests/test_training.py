@@ -147,9 +147,49 @@ def test_trained_models_evaluate_through_the_cli_and_reproduce(runs, tmp_path):
         (tmp_path / "a" / "results.csv")
         .read_text()
         .splitlines()[0]
-        .startswith("policy,seeds,episodes,return")
+        .startswith("policy,seeds,episodes,iqm,iqm_low,iqm_high,return")
     )
     assert len(list((tmp_path / "a" / "figures").glob("*.png"))) == len(specs)
+
+
+def test_a_run_plays_in_its_own_set_up_unless_overridden(runs, tmp_path):
+    """Without --env the table is the run's env; an override is named in the setup column."""
+    _, dirs = runs
+    spec = f"sb3:{dirs['ppo']}"
+    assert (
+        cli_main(
+            [
+                "evaluate",
+                "--policy",
+                spec,
+                "--policy",
+                "scripted",
+                "--episodes",
+                "1",
+                "--out",
+                str(tmp_path / "a"),
+            ]
+        )
+        == 0
+    )
+    table = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert table["env_id"] == ENV and table["env_kwargs"] == FAST_KW and table["max_episode_steps"] == STEPS
+    assert [r["setup"] for r in table["results"]] == ["run", ""]
+    assert all(r["length"] == STEPS for r in table["results"])
+    args = [
+        "evaluate",
+        "--policy",
+        spec,
+        "--max-episode-steps",
+        "10",
+        "--episodes",
+        "1",
+        "--out",
+        str(tmp_path / "b"),
+    ]
+    assert cli_main(args) == 0
+    (row,) = json.loads((tmp_path / "b" / "results.json").read_text())["results"]
+    assert row["length"] == 10 and row["setup"] == f"overridden: max_episode_steps 10 (trained with {STEPS})"
 
 
 def test_dqn_acts_on_its_hierarchies(runs, tmp_path):

@@ -118,12 +118,15 @@ class GHCEnv(gym.Env, EzPickle):
     truncated, an unsafe joint state or an env's own condition terminates it; either way
     ``info["termination_reason"]`` says why and the step pays :attr:`failure_penalty`.
 
-    **Versions.** ``-v1`` (current): the observation ends with the time since the reset [s]; an
-    episode that ends before its limit pays :attr:`failure_penalty`; failures (QP failures beyond
-    ``max_fallback_ticks``, MuJoCo instabilities, a non-finite state) end it as truncated; the
-    arguments are checked (see above); ``solver=None`` runs GHC on the compiled engine.
-    ``-v0``: the same dynamics and rewards without the time in the observation, without the
-    penalty, a non-finite state terminated, MuJoCo's own recovery went unnoticed.
+    **Versions.** ``-v2`` (current; :mod:`~ghc_gym.envs.registration`): the learning set-up
+    registered (250 Hz control, a decision every 0.1 s, the hierarchy layer with an eq. 15
+    transition of 0.1 s, the ``torque_rate`` reward term). ``-v1``: the class defaults; the
+    observation ends with the time since the reset [s]; an episode that ends before its limit pays
+    :attr:`failure_penalty`; failures (QP failures beyond ``max_fallback_ticks``, MuJoCo
+    instabilities, a non-finite state) end it as truncated; the arguments are checked (see above);
+    ``solver=None`` runs GHC on the compiled engine. ``-v0``: the same dynamics and rewards without
+    the time in the observation, without the penalty, a non-finite state terminated, MuJoCo's own
+    recovery went unnoticed.
 
     **State** (:mod:`~ghc_gym.envs.state`): :meth:`get_state` and :meth:`set_state` continue
     bit-identically; ``reset(options={"qpos": ..., "qvel": ...})`` chooses the start state.

@@ -51,25 +51,12 @@ def read_run_config(run_dir: str | Path) -> dict[str, Any]:
 
     Keys: ``algo``, ``env_id``, ``env_kwargs``, ``max_episode_steps``, ``seed``, ``hyperparams``.
     """
-    from ghc_gym.training.zoo import load_zoo_yaml
+    from ghc_gym.training.zoo import zoo_run_config
 
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        return {}
-    for sub in sorted(run_dir.iterdir()):
-        if sub.is_dir() and (sub / "args.yml").is_file() and (sub / "config.yml").is_file():
-            args = load_zoo_yaml(sub / "args.yml")
-            hyper = load_zoo_yaml(sub / "config.yml")
-            env_kwargs = {**(hyper.get("env_kwargs") or {}), **(args.get("env_kwargs") or {})}
-            steps = env_kwargs.pop("max_episode_steps", None)
-            return {
-                "algo": args.get("algo"),
-                "env_id": args.get("env"),
-                "env_kwargs": env_kwargs,
-                "max_episode_steps": steps,
-                "seed": args.get("seed"),
-                "hyperparams": hyper,
-            }
+    zoo = zoo_run_config(run_dir)
+    if zoo is not None:
+        return {k: v for k, v in zoo.items() if k != "params_dir"}
     path = run_dir / "config.yml"
     if not path.is_file():
         return {}

@@ -39,6 +39,7 @@ __all__ = [
     "train_with_zoo",
     "zoo_arguments",
     "zoo_env_name",
+    "zoo_run_config",
 ]
 
 #: The algorithms ``ghc-gym train`` runs through the zoo.
@@ -278,6 +279,31 @@ def _zoo_params_dir(run_dir: Path) -> Path | None:
     return None
 
 
+def zoo_run_config(run_dir: str | Path) -> dict[str, Any] | None:
+    """The configuration of a zoo run folder, or None if it is not one.
+
+    Keys: ``algo``, ``env_id``, ``env_kwargs`` (``max_episode_steps`` apart),
+    ``max_episode_steps``, ``seed``, ``hyperparams`` and ``params_dir`` (``<EnvName>/``).
+    """
+    params = _zoo_params_dir(Path(run_dir))
+    if params is None:
+        return None
+    args = load_zoo_yaml(params / "args.yml")
+    hyper = load_zoo_yaml(params / "config.yml")
+    # the zoo's rule: the command line's env kwargs replace the file's
+    env_kwargs = dict(args.get("env_kwargs") or hyper.get("env_kwargs") or {})
+    steps = env_kwargs.pop("max_episode_steps", None)
+    return {
+        "algo": str(args.get("algo", "")),
+        "env_id": str(args.get("env", "")),
+        "env_kwargs": env_kwargs,
+        "max_episode_steps": int(steps) if steps else None,
+        "seed": args.get("seed"),
+        "hyperparams": hyper,
+        "params_dir": params,
+    }
+
+
 def read_run(path: str | Path) -> RunInfo:
     """Read a run folder or a model file inside one (zoo or ``ghc-gym train`` layout).
 
@@ -288,30 +314,25 @@ def read_run(path: str | Path) -> RunInfo:
     path = Path(path)
     model_file = path if path.suffix == ".zip" else None
     run_dir = path.parent if model_file is not None else path
-    params = _zoo_params_dir(run_dir)
-    if params is not None:
-        args = load_zoo_yaml(params / "args.yml")
-        hyper = load_zoo_yaml(params / "config.yml")
-        env_kwargs = dict(hyper.get("env_kwargs") or {})
-        env_kwargs.update(args.get("env_kwargs") or {})
-        steps = env_kwargs.pop("max_episode_steps", None)
-        algo = str(args.get("algo", ""))
+    zoo = zoo_run_config(run_dir)
+    if zoo is not None:
+        params = zoo["params_dir"]
         final = run_dir / f"{params.name}.zip"
         best = run_dir / "best_model.zip"
         stats = params / "vecnormalize.pkl"
         info = RunInfo(
             run_dir=run_dir,
             layout="zoo",
-            algo=algo,
-            env_id=str(args["env"]),
-            env_kwargs=env_kwargs,
-            max_episode_steps=int(steps) if steps else None,
-            env_wrapper=hyper.get("env_wrapper"),
-            seed=args.get("seed"),
+            algo=zoo["algo"],
+            env_id=zoo["env_id"],
+            env_kwargs=zoo["env_kwargs"],
+            max_episode_steps=zoo["max_episode_steps"],
+            env_wrapper=zoo["hyperparams"].get("env_wrapper"),
+            seed=zoo["seed"],
             model_path=model_file or (final if final.is_file() else None),
             best_model_path=best if best.is_file() else None,
             vecnormalize_path=stats if stats.is_file() else None,
-            hyperparams=hyper,
+            hyperparams=zoo["hyperparams"],
         )
     elif (run_dir / "config.yml").is_file():
         import yaml
