@@ -136,7 +136,11 @@ def _timed_manager(base: type) -> type:
             return True
 
     class TimedExperimentManager(base):
+        #: The run folder of the last training (set when it starts).
+        save_dir: Path | None = None
+
         def learn(self, model: Any) -> None:
+            type(self).save_dir = Path(self.save_path)
             timer = Timer()
             self.callbacks = [*self.callbacks, timer]
             try:
@@ -173,15 +177,6 @@ def _argv(argv: Sequence[str]):
         sys.argv = saved
 
 
-def _latest_run(folder: Path, env_name: str) -> Path | None:
-    runs = []
-    for path in folder.glob(f"{env_name}_*"):
-        suffix = path.name[len(env_name) + 1 :]
-        if path.is_dir() and suffix.isdigit():
-            runs.append((int(suffix), path))
-    return max(runs)[1] if runs else None
-
-
 def train_with_zoo(config: dict[str, Any], log_folder: str | Path) -> Path:
     """Run the zoo's training for ``config`` (see :func:`zoo_arguments`); return the run folder."""
     import rl_zoo3.train as zoo_train
@@ -190,16 +185,16 @@ def train_with_zoo(config: dict[str, Any], log_folder: str | Path) -> Path:
     if config.get("verbose", 1):
         print("python -m rl_zoo3.train " + " ".join(_shell_quote(a) for a in argv))
     base = zoo_train.ExperimentManager
-    zoo_train.ExperimentManager = _timed_manager(base)
+    manager = _timed_manager(base)
+    zoo_train.ExperimentManager = manager
     try:
         with _argv(argv):
             zoo_train.train()
     finally:
         zoo_train.ExperimentManager = base
-    run_dir = _latest_run(Path(log_folder) / config["algo"], zoo_env_name(config["env_id"]))
-    if run_dir is None:  # pragma: no cover - the zoo always writes one
-        raise RuntimeError(f"the zoo wrote no run under {Path(log_folder) / config['algo']}")
-    return run_dir
+    if manager.save_dir is None:  # pragma: no cover - the zoo always trains
+        raise RuntimeError(f"the zoo trained no run under {Path(log_folder) / config['algo']}")
+    return manager.save_dir
 
 
 def _shell_quote(text: str) -> str:
