@@ -18,7 +18,8 @@ from scipy.optimize import linprog
 
 import ghc_gym.envs  # noqa: F401 - the env classes
 from ghc_gym.controller import generalized_projectors, next_velocity_bounds
-from ghc_gym.envs.registration import ENV_SPECS
+from ghc_gym.envs.base import ACTION_MODES
+from ghc_gym.envs.registration import ENV_KWARGS, ENV_SPECS
 
 __all__ = ["BRAKING_MARGIN", "ENV_IDS", "Counts", "fuzz_episode"]
 
@@ -108,12 +109,20 @@ class Counts:
 def fuzz_episode(env_id, action_mode, parametrization, preset, kind, v_scale, pattern, seed, counts=Counts):
     """One fuzzed episode; asserts the properties of the module docstring at every step."""
     rng = np.random.default_rng(seed)
+    layer = ACTION_MODES[action_mode]
+    # the learning ids register the hierarchy layer's transition: the rate layer takes none
+    dropped = (
+        {"transition_time": None}
+        if layer == "priority_rates" and "transition_time" in ENV_KWARGS[env_id]
+        else {}
+    )
     env = gym.make(
         env_id,
         preset=preset,
-        action_mode=action_mode,
+        action=layer,
         parametrization=parametrization,
         control_substeps=1,
+        **dropped,
     ).unwrapped
     q0, v0 = start_state(kind, v_scale, rng, env.robot, env.sim.limits)
     obs, _ = env.reset(seed=seed, options={"qpos": q0, "qvel": v0})
