@@ -22,8 +22,10 @@ def _runtime_nodes(tree: ast.AST):
         node = stack.pop()
         yield node
         for child in ast.iter_child_nodes(node):
-            test = getattr(child, "test", None)
-            if isinstance(child, ast.If) and getattr(test, "id", getattr(test, "attr", "")) == "TYPE_CHECKING":
+            name = getattr(getattr(child, "test", None), "id", None) or getattr(
+                getattr(child, "test", None), "attr", None
+            )
+            if isinstance(child, ast.If) and name == "TYPE_CHECKING":
                 stack.extend(child.orelse)
                 continue
             stack.append(child)

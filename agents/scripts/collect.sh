@@ -17,6 +17,16 @@ for run in "$@"; do
   logs="$(readlink -f agents/logs/v2)"
   sed -e "s#$logs#agents/logs/v2#g" -e "s#$(pwd)/##g" "$src/$env/args.yml" > "$dst/$env/args.yml"
   for m in "${models[@]:-}"; do
-    if [ "$m" = "$name" ]; then cp "$src/$env.zip" "$dst/"; fi
+    if [ "$m" = "$name" ]; then
+      # the model as trained, its tensorboard path relative to the checkout
+      python - "$src/$env.zip" "$dst/$env.zip" "$(basename "$(dirname "$run")")" <<'PY'
+import sys
+from ghc_gym.training.train import algo_class
+src, dst, algo = sys.argv[1:]
+model = algo_class(algo).load(src, device="cpu")
+model.tensorboard_log = "agents/logs/v2/tensorboard/" + src.rsplit("/", 1)[1][: -len(".zip")]
+model.save(dst)
+PY
+    fi
   done
 done

@@ -1,0 +1,36 @@
+"""The committed models of the learning set-ups reproduce their rows of the committed tables."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from ghc_gym.training.evaluate import evaluate  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parents[1] / "agents" / "results" / "v2"
+#: committed model -> (its table, the glob of its row, its training seed's index in that row)
+MODELS = {
+    "ppo/ghc_gym-KukaObstacle-v2_3": (
+        "KukaObstacle-v2",
+        "sb3:agents/logs/v2/ppo/ghc_gym-KukaObstacle-v2_*",
+        2,
+    ),
+    "ppo/ghc_gym-KukaCrossing-v1_1": (
+        "KukaCrossing-v1",
+        "sb3:agents/logs/v2/ppo/ghc_gym-KukaCrossing-v1_*",
+        0,
+    ),
+}
+
+
+@pytest.mark.parametrize("run", sorted(MODELS))
+def test_a_committed_model_replays_its_first_held_out_episode(run, tmp_path):
+    table, spec, index = MODELS[run]
+    committed = json.loads((RESULTS / table / "results.json").read_text())
+    expected = committed["episode_returns"][spec][index][0]  # seed 1000
+    (row,) = evaluate([f"sb3:{RESULTS / 'runs' / run}"], episodes=1, seed=1000, figures=False, verbose=False)
+    assert row["setup"] == "run" and row["episodes"] == 1
+    np.testing.assert_allclose(row["return"], expected, rtol=1e-9)
