@@ -45,12 +45,14 @@ from ghc_gym.envs.validation import check_choice, check_real, check_string
 
 __all__ = [
     "ACTION_LAYERS",
+    "ACTION_MODES",
     "ActionContext",
     "ActionLayer",
     "HierarchyLayer",
     "PriorityLayer",
     "PriorityRateLayer",
     "make_action_layer",
+    "resolve_action",
     "strict_orders",
 ]
 
@@ -480,8 +482,30 @@ ACTION_LAYERS: dict[str, type[ActionLayer]] = {
 }
 
 
-def make_action_layer(action: str | type[ActionLayer], context: ActionContext, **options: Any) -> ActionLayer:
+#: The ``-v1`` names of the priority layers (``action_mode=``), and the layers they select.
+ACTION_MODES = {"alpha": "priorities", "alpha_rate": "priority_rates"}
+
+
+def resolve_action(action: str | type[ActionLayer], action_mode: str | None) -> str | type[ActionLayer]:
+    """``action``, or the layer a ``-v1`` ``action_mode`` names (which must not contradict it)."""
+    if action_mode is None:
+        return action
+    check_choice("action_mode", action_mode, tuple(ACTION_MODES))
+    if action != "priorities" and action != ACTION_MODES[action_mode]:
+        raise ValueError(f"action_mode={action_mode!r} contradicts action={action!r}; give one")
+    return ACTION_MODES[action_mode]
+
+
+def make_action_layer(
+    action: str | type[ActionLayer],
+    context: ActionContext,
+    default_hierarchies: Sequence[str] | None = None,
+    **options: Any,
+) -> ActionLayer:
     """The layer ``action`` (a name of :data:`ACTION_LAYERS` or an :class:`ActionLayer` subclass).
+
+    Options given as None are left out (the layer's defaults apply); ``default_hierarchies`` are
+    the hierarchy layer's choices when ``hierarchies`` is not given (an env's own).
 
     Raises:
         TypeError: ``action`` is neither; an option the layer does not take.
@@ -496,4 +520,7 @@ def make_action_layer(action: str | type[ActionLayer], context: ActionContext, *
         raise TypeError(
             f"action must be one of {sorted(ACTION_LAYERS)} or an ActionLayer subclass, got {action!r}"
         )
+    options = {k: v for k, v in options.items() if v is not None}
+    if cls is HierarchyLayer and "hierarchies" not in options and default_hierarchies is not None:
+        options["hierarchies"] = list(default_hierarchies)
     return cls(context, **options)

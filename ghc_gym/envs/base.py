@@ -29,7 +29,13 @@ from ghc_gym.controller import (
     available_solvers,
     make_controller,
 )
-from ghc_gym.envs.action_layers import ActionContext, ActionLayer, make_action_layer
+from ghc_gym.envs.action_layers import (
+    ACTION_MODES,
+    ActionContext,
+    ActionLayer,
+    make_action_layer,
+    resolve_action,
+)
 from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor, StepRecord, controlled_torque
 from ghc_gym.envs.observation import OBS_TIME_BOUND, ObsEntry, ObservationLayout, TaskErrors, state_entries
 from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_state
@@ -48,8 +54,6 @@ from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
 __all__ = ["ACTION_MODES", "HIERARCHY_CHOICES", "GHCEnv"]
 
-#: The ``-v1`` names of the priority layers (``action_mode=``), and the layers they select.
-ACTION_MODES = {"alpha": "priorities", "alpha_rate": "priority_rates"}
 
 #: Bounds of the simulation and control period [s] ...
 MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
@@ -118,15 +122,8 @@ class GHCEnv(gym.Env, EzPickle):
     truncated, an unsafe joint state or an env's own condition terminates it; either way
     ``info["termination_reason"]`` says why and the step pays :attr:`failure_penalty`.
 
-    **Versions.** ``-v2`` (current; :mod:`~ghc_gym.envs.registration`): the learning set-up
-    registered (250 Hz control, a decision every 0.1 s, the hierarchy layer with an eq. 15
-    transition of 0.1 s, the ``torque_rate`` reward term). ``-v1``: the class defaults; the
-    observation ends with the time since the reset [s]; an episode that ends before its limit pays
-    :attr:`failure_penalty`; failures (QP failures beyond ``max_fallback_ticks``, MuJoCo
-    instabilities, a non-finite state) end it as truncated; the arguments are checked (see above);
-    ``solver=None`` runs GHC on the compiled engine. ``-v0``: the same dynamics and rewards without
-    the time in the observation, without the penalty, a non-finite state terminated, MuJoCo's own
-    recovery went unnoticed.
+    **Versions** (:mod:`~ghc_gym.envs.registration`; each env's docstring has its history): ``-v2``
+    registers the learning set-up on the class, ``-v1`` is the class defaults.
 
     **State** (:mod:`~ghc_gym.envs.state`): :meth:`get_state` and :meth:`set_state` continue
     bit-identically; ``reset(options={"qpos": ..., "qvel": ...})`` chooses the start state.
@@ -182,11 +179,7 @@ class GHCEnv(gym.Env, EzPickle):
         timestep = check_real("timestep", timestep, low=MIN_TIMESTEP, high=MAX_TIMESTEP, unit="s")
         substeps_max = int(MAX_POLICY_PERIOD / timestep + 1e-9)
         control_substeps = check_int("control_substeps", control_substeps, low=1, high=substeps_max)
-        if action_mode is not None:
-            check_choice("action_mode", action_mode, tuple(ACTION_MODES))
-            if action != "priorities" and action != ACTION_MODES[action_mode]:
-                raise ValueError(f"action_mode={action_mode!r} contradicts action={action!r}; give one")
-            action = ACTION_MODES[action_mode]
+        action = resolve_action(action, action_mode)
         check_bool("allow_deletion", allow_deletion)
         options = check_controller_options(controller, controller_options)
         check_bool("report_timing", report_timing)
@@ -233,12 +226,6 @@ class GHCEnv(gym.Env, EzPickle):
             self.sim, lambda q, v: self.controller.model.compute(q, v).mass_matrix, max_fallback_ticks
         )
         # The action layer.
-        given = dict(
-            parametrization=parametrization,
-            transition_time=transition_time,
-            max_rate=max_rate,
-            hierarchies=hierarchies,
-        )
         context = ActionContext(
             self.task_names,
             self._deletable,
@@ -247,10 +234,14 @@ class GHCEnv(gym.Env, EzPickle):
             self.robot.n_joints,
             self.sim.limits.tau_max,
         )
-        if action == "hierarchies" and hierarchies is None and self.hierarchy_choices is not None:
-            given["hierarchies"] = list(self.hierarchy_choices)
         self.action_layer: ActionLayer = make_action_layer(
-            action, context, **{k: v for k, v in given.items() if v is not None}
+            action,
+            context,
+            self.hierarchy_choices,
+            parametrization=parametrization,
+            transition_time=transition_time,
+            max_rate=max_rate,
+            hierarchies=hierarchies,
         )
         self.action_space = self.action_layer.action_space
         # The observation.
@@ -262,7 +253,6 @@ class GHCEnv(gym.Env, EzPickle):
         self._errors = TaskErrors(self.controller.model, self.tasks)
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
         self.smoothness = SmoothnessMeter(self.sim.limits.tau_max, self.sim.dt)
-        self._viewer = None
 
     # ------------------------------------------------------------------ subclass hooks
     def _scene_builder(self) -> SceneBuilder | None:
@@ -398,11 +388,8 @@ class GHCEnv(gym.Env, EzPickle):
         The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        return self._worst_reward() * self.episode_limit
-
-    def _worst_reward(self) -> float:
-        """The lowest reward of one step, the torque-rate term included."""
-        return self._worst_step_reward() - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
+        worst = self._worst_step_reward() - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
+        return worst * self.episode_limit
 
     def encode_action(self, alpha: np.ndarray | str) -> Any:
         """The action that commands the hierarchy ``alpha`` (a string such as ``"1>2>3"`` or a matrix).
@@ -512,19 +499,12 @@ class GHCEnv(gym.Env, EzPickle):
         if self.render_mode == "rgb_array":
             return self.sim.render(self.width, self.height, markers=self._render_markers())
         if self.render_mode == "human":
-            import mujoco.viewer
-
-            if self._viewer is None:
-                self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
-            self._viewer.sync()
+            self.sim.show()
         return None
 
     def close(self) -> None:
         """Release the renderer and the viewer."""
         self.sim.close()
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
 
     # ------------------------------------------------------------------ the tick
     def _tick_torque(self, alpha: np.ndarray | None, record: StepRecord) -> tuple[np.ndarray | None, str]:

@@ -103,6 +103,7 @@ class Simulation:
         self.model.actuator_ctrlrange[self._act, 1] = self.limits.tau_max
         self.data = mujoco.MjData(self.model)
         self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
         self._force6 = np.zeros(6)
 
     @property
@@ -235,8 +236,19 @@ class Simulation:
         scene.ngeom += 1
         return geom
 
+    def show(self) -> None:
+        """Show the current state in MuJoCo's viewer window (opened at the first call; needs a display)."""
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+        self._viewer.sync()
+
     def close(self) -> None:
-        """Release the renderer."""
+        """Release the renderer and the viewer."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
