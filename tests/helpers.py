@@ -71,11 +71,11 @@ def layer_kwargs(env_id, **options):
     The options the id registers that the chosen layer does not take (the ``-v2`` ids register
     the hierarchy layer's ``transition_time``) are given as None, which drops them.
     """
-    from ghc_gym.envs.action_layers import ACTION_LAYERS
+    from ghc_gym.envs.layers import ACTION_LAYERS
     from ghc_gym.envs.registration import ENV_KWARGS
 
     layer = ACTION_LAYERS[options.get("action", "priorities")]
-    layer_options = ("parametrization", "transition_time", "max_rate", "hierarchies")
+    layer_options = ("parametrization", "transition_time", "max_rate", "hierarchies", "dwell_time")
     dropped = {k: None for k in ENV_KWARGS[env_id] if k in layer_options and k not in layer.option_defaults}
     return {**dropped, **options}
 

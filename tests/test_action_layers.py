@@ -26,7 +26,11 @@ LAYERS = {
         "action": "hierarchies",
         "hierarchies": ["1>2>3", "2>1>3", "3>1>2"],
         "transition_time": 0.1,
+        "dwell_time": 0.05,
     },
+    "torque": {"action": "torque", "transition_time": 0.01},
+    "joint_target": {"action": "joint_target", "action_options": {"max_speed": 0.5, "kp": 20.0}},
+    "task_target": {"action": "task_target", "action_options": {"max_offset": 0.1}},
 }
 CASES = [pytest.param(e, k, id=f"{e.split('/')[1]}-{k}") for e in ENV_IDS for k in LAYERS]
 
@@ -151,7 +155,7 @@ class GravityTorques(ActionLayer):
         self._action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         return False
 
-    def torque(self, q, v, bias):
+    def torque(self, time, q, v, bias):
         self.last = bias + 0.01 * self.context.tau_max * self._action
         return self.last
 
@@ -172,7 +176,7 @@ def test_a_layer_of_ones_own_that_commands_torques_bypasses_the_controller(monke
     assert "tau[7]" in env.action_layer.table()
     with pytest.raises(ValueError, match="cannot command a hierarchy"):
         env.encode_action("1>2>3")
-    env.action_layer.torque = lambda q, v, bias: np.full(7, np.nan)
+    env.action_layer.torque = lambda time, q, v, bias: np.full(7, np.nan)
     with pytest.raises(ValueError, match="must return 7 finite torques"):
         env.step(action)
 

@@ -73,6 +73,16 @@ COMMON = [
     ("max_fallback_ticks", None, TypeError),
     ("strict", "no", TypeError),
     ("strict", None, TypeError),
+    ("mass_mismatch", 1.0, ValueError),
+    ("mass_mismatch", "10%", TypeError),
+    ("joint_damping", -0.1, ValueError),
+    ("joint_friction", INF, ValueError),
+    ("tip_mass", -1.0, ValueError),
+    ("tip_mass", None, TypeError),
+    ("q_noise", NAN, ValueError),
+    ("v_noise", -0.01, ValueError),
+    ("delay", 5.0, ValueError),
+    ("delay", "5 ms", TypeError),
 ]
 
 #: Options of the other action layers: (argument, bad value, error type, the layer).
@@ -89,6 +99,20 @@ LAYER_OPTIONS = [
     ("hierarchies", [3], TypeError, "hierarchies"),
     ("transition_time", -1.0, ValueError, "hierarchies"),
     ("parametrization", "full", TypeError, "hierarchies"),  # not an option of this layer
+    ("dwell_time", -0.1, ValueError, "hierarchies"),
+    ("dwell_time", NAN, ValueError, "hierarchies"),
+    ("dwell_time", 0.2, TypeError, "priorities"),  # not an option of this layer
+    ("transition_time", -1.0, ValueError, "torque"),
+    ("parametrization", "full", TypeError, "torque"),
+    ("action_options", {"kp": -1.0}, ValueError, "joint_target"),
+    ("action_options", {"kd": "soft"}, TypeError, "joint_target"),
+    ("action_options", {"max_speed": INF}, ValueError, "joint_target"),
+    ("action_options", {"stiffness": 1.0}, TypeError, "joint_target"),  # unknown option
+    ("action_options", {"task": "wrist"}, ValueError, "task_target"),
+    ("action_options", {"task": "posture"}, ValueError, "task_target"),  # no 3-D target
+    ("action_options", {"max_offset": NAN}, ValueError, "task_target"),
+    ("action_options", {"hierarchy": "1>4"}, ValueError, "task_target"),
+    ("action_options", ["kp"], TypeError, "joint_target"),
 ]
 
 HIERARCHY = [
@@ -202,7 +226,8 @@ def test_bad_constructor_argument_raises_naming_it(cls, arg, value, exc, extra):
         cls(**{arg: value}, **extra)
     message = str(info.value)
     assert type(info.value) is exc  # not a subclass raised by numpy
-    assert arg in message and "must" in message
+    named = next(iter(value)) if arg == "action_options" and isinstance(value, dict) else arg
+    assert named in message and "must" in message
     if arg == "initial_hierarchy" and value == "1>2":
         assert "posture" in message
 

@@ -9,12 +9,15 @@ examples and writes them out.
 
 from __future__ import annotations
 
+import gymnasium as gym
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ghc_gym  # noqa: F401 - registers the envs
-from ghc_gym.experiments.fuzzing import ENV_IDS, Counts, fuzz_episode
+from ghc_gym.envs.registration import ENV_KWARGS
+from ghc_gym.experiments.fuzzing import ENV_IDS, Counts, actions, fuzz_episode
 
 fuzz_args = dict(
     env_id=st.sampled_from(ENV_IDS),
@@ -66,3 +69,42 @@ def test_the_fuzz_meets_states_with_and_without_braking_possible():
     assert Local.steps >= 40
     assert Local.braking_possible >= 0.3 * Local.steps
     assert Local.braking_impossible > 0
+
+
+#: Conditions drawn by the direct-layer fuzz (each on or off).
+CONDITION_VALUES = {
+    "mass_mismatch": [0.0, 0.3, 0.9],
+    "tip_mass": [0.0, 2.0],
+    "q_noise": [0.0, 0.01],
+    "v_noise": [0.0, 0.1],
+    "delay": [0.0, 0.001, 0.02],
+    "joint_friction": [0.0, 0.5],
+}
+
+
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    env_id=st.sampled_from(ENV_IDS),
+    layer=st.sampled_from(["torque", "joint_target", "task_target"]),
+    preset=st.sampled_from(["paper", "real"]),
+    conditions=st.fixed_dictionaries({k: st.sampled_from(v) for k, v in CONDITION_VALUES.items()}),
+    pattern=st.sampled_from(["extreme", "alternating", "random"]),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_direct_layers_under_conditions_keep_the_env_well_formed(
+    env_id, layer, preset, conditions, pattern, seed
+):
+    """Extreme actions of a direct layer under any conditions: finite observations inside the space,
+    finite rewards, torques within their bounds, and every early end with its reason."""
+    dropped = {"transition_time": None} if "transition_time" in ENV_KWARGS[env_id] else {}
+    env = gym.make(env_id, action=layer, preset=preset, control_substeps=2, **dropped, **conditions).unwrapped
+    obs, _ = env.reset(seed=seed % 1000)
+    tau_max = env.sim.limits.tau_max
+    rng = np.random.default_rng(seed)
+    for action in actions(pattern, env.action_space.shape, rng):
+        obs, reward, terminated, truncated, info = env.step(action.astype(np.float32))
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        assert np.all(np.abs(info["tau"]) <= tau_max + 1e-9)
+        if terminated or truncated:
+            assert info["termination_reason"] and reward == env.failure_penalty
+            break

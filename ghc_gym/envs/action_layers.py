@@ -24,12 +24,13 @@ that commands torques directly (``drives_controller = False``) bypasses the QP: 
 
 **Adding a layer.** Subclass :class:`ActionLayer`, set ``name``, implement ``action_space``,
 ``command``, ``priorities`` (or ``torque``) and, if it keeps state across ticks, ``get_state`` and
-``set_state``; then pass the class as ``action=`` (or add it to :data:`ACTION_LAYERS`).
+``set_state``; then pass the class as ``action=`` (or add it to :data:`ghc_gym.envs.layers.ACTION_LAYERS`).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -44,15 +45,11 @@ from ghc_gym.envs.observation import ObsEntry, rst_table
 from ghc_gym.envs.validation import check_choice, check_real, check_string
 
 __all__ = [
-    "ACTION_LAYERS",
-    "ACTION_MODES",
     "ActionContext",
     "ActionLayer",
     "HierarchyLayer",
     "PriorityLayer",
     "PriorityRateLayer",
-    "make_action_layer",
-    "resolve_action",
     "strict_orders",
 ]
 
@@ -72,6 +69,9 @@ class ActionContext:
         policy_period: the env step [s].
         n_joints: the robot's joints.
         tau_max: the torque bounds [N m].
+        q_min: the lower position limits [rad] (None: not given).
+        q_max: the upper position limits [rad] (None: not given).
+        target_sizes: the size of each task's ``target`` (0: the task has none; None: not given).
     """
 
     task_names: tuple[str, ...]
@@ -80,6 +80,9 @@ class ActionContext:
     policy_period: float
     n_joints: int
     tau_max: np.ndarray
+    q_min: np.ndarray | None = None
+    q_max: np.ndarray | None = None
+    target_sizes: tuple[int, ...] | None = None
 
     @property
     def n_tasks(self) -> int:
@@ -105,6 +108,8 @@ class ActionLayer(ABC):
     name: ClassVar[str] = ""
     #: Whether the tick's torque comes from the controller (priorities) or from :meth:`torque`.
     drives_controller: ClassVar[bool] = True
+    #: Whether the layer moves task targets at every tick (:meth:`task_offsets`).
+    moves_targets: ClassVar[bool] = False
     #: The options the layer takes, with defaults.
     option_defaults: ClassVar[dict[str, Any]] = {}
     #: Which limits the layer keeps, and how (for its docstring and the env's).
@@ -147,9 +152,20 @@ class ActionLayer(ABC):
         """The priority matrix of the control tick at ``time`` [s] (priority layers)."""
         return self._alpha
 
-    def torque(self, q: np.ndarray, v: np.ndarray, bias: np.ndarray) -> np.ndarray:
-        """The torque of the tick [N m] (layers with ``drives_controller = False``)."""
+    def torque(self, time: float, q: np.ndarray, v: np.ndarray, bias: np.ndarray) -> np.ndarray:
+        """The torque [N m] of the tick at ``time`` [s] (layers with ``drives_controller = False``).
+
+        ``q`` and ``v`` are the measured state, ``bias`` h(q, v) of the controller's nominal model.
+        """
         raise NotImplementedError(f"action={self.name!r} drives the controller; it commands no torque")
+
+    def task_offsets(self, time: float) -> dict[int, np.ndarray]:
+        """Offsets added to task targets (by task index) at the tick at ``time`` [s] (default none)."""
+        return {}
+
+    def start(self, q: np.ndarray, mass_matrix: np.ndarray) -> None:
+        """Called after each reset with the start posture ``q`` [rad] and the nominal ``M(q)``."""
+        del q, mass_matrix
 
     def encode(self, hierarchy: str | np.ndarray) -> Any:
         """The action that commands ``hierarchy`` (a string such as ``"1>2>3"`` or a matrix).
@@ -405,13 +421,16 @@ class HierarchyLayer(_TransitionLayer):
     ``transition_time`` seconds, evaluated at every control tick.
 
     Options: ``hierarchies`` (hierarchy strings; default every strict order of the tasks),
-    ``transition_time`` [s].
+    ``transition_time`` [s], ``dwell_time`` [s] (default 0: off): a choice that differs from the
+    hierarchy commanded less than ``dwell_time`` ago is held back (the commanded one stays, and
+    the step's ``info["action_clipped"]`` says so), which bounds how often the hierarchy can switch.
     """
 
     name = "hierarchies"
     option_defaults: ClassVar[dict[str, Any]] = {
         "hierarchies": None,
         "transition_time": DEFAULT_TRANSITION_TIME,
+        "dwell_time": 0.0,
     }
 
     def __init__(self, context: ActionContext, **options: Any) -> None:
@@ -442,6 +461,14 @@ class HierarchyLayer(_TransitionLayer):
                 )
             self._matrices.append(alpha)
         self._space = spaces.Discrete(len(self.hierarchies))
+        self.dwell_time = check_real("dwell_time", options.get("dwell_time", 0.0), low=0.0, unit="s")
+        #: Time [s] of the last change of the commanded hierarchy (-inf: none since the reset).
+        self._changed_at = -math.inf
+
+    def reset(self, alpha: np.ndarray) -> None:
+        """Start an episode at the priorities ``alpha``."""
+        super().reset(alpha)
+        self._changed_at = -math.inf
 
     @property
     def action_space(self) -> spaces.Discrete:
@@ -454,7 +481,11 @@ class HierarchyLayer(_TransitionLayer):
 
     def options(self) -> dict[str, Any]:
         """The layer's options as set."""
-        return {"hierarchies": list(self.hierarchies), "transition_time": self._transition_time}
+        return {
+            "hierarchies": list(self.hierarchies),
+            "transition_time": self._transition_time,
+            "dwell_time": self.dwell_time,
+        }
 
     def command(self, action: Any, time: float) -> bool:
         """Take the step's action (see :meth:`ActionLayer.command`)."""
@@ -464,8 +495,23 @@ class HierarchyLayer(_TransitionLayer):
         k = int(a.reshape(()))
         if not 0 <= k < self._space.n:
             raise ValueError(f"action must be an integer in [0, {self._space.n}), got {action!r}")
-        self._target(self._matrices[k], time)
+        target = self._matrices[k]
+        if float(np.abs(target - self._alpha_to).max()) <= 1e-9:
+            return False
+        if time - self._changed_at < self.dwell_time - 1e-9:
+            return True  # held back: the commanded hierarchy stays until the dwell time is over
+        self._changed_at = time
+        self._target(target, time)
         return False
+
+    def get_state(self) -> dict[str, Any]:
+        """The layer's part of the env's state (copies)."""
+        return {**super().get_state(), "changed_at": self._changed_at}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned."""
+        super().set_state(state)
+        self._changed_at = float(state["changed_at"])
 
     def encode(self, hierarchy: str | np.ndarray) -> int:
         """The action that commands ``hierarchy``."""
@@ -474,53 +520,3 @@ class HierarchyLayer(_TransitionLayer):
             if np.allclose(m, alpha, atol=1e-9):
                 return k
         raise ValueError(f"{hierarchy!r} is not one of the hierarchies of this action: {self.hierarchies}")
-
-
-#: The built-in layers by name.
-ACTION_LAYERS: dict[str, type[ActionLayer]] = {
-    layer.name: layer for layer in (PriorityLayer, PriorityRateLayer, HierarchyLayer)
-}
-
-
-#: The ``-v1`` names of the priority layers (``action_mode=``), and the layers they select.
-ACTION_MODES = {"alpha": "priorities", "alpha_rate": "priority_rates"}
-
-
-def resolve_action(action: str | type[ActionLayer], action_mode: str | None) -> str | type[ActionLayer]:
-    """``action``, or the layer a ``-v1`` ``action_mode`` names (which must not contradict it)."""
-    if action_mode is None:
-        return action
-    check_choice("action_mode", action_mode, tuple(ACTION_MODES))
-    if action != "priorities" and action != ACTION_MODES[action_mode]:
-        raise ValueError(f"action_mode={action_mode!r} contradicts action={action!r}; give one")
-    return ACTION_MODES[action_mode]
-
-
-def make_action_layer(
-    action: str | type[ActionLayer],
-    context: ActionContext,
-    default_hierarchies: Sequence[str] | None = None,
-    **options: Any,
-) -> ActionLayer:
-    """The layer ``action`` (a name of :data:`ACTION_LAYERS` or an :class:`ActionLayer` subclass).
-
-    Options given as None are left out (the layer's defaults apply); ``default_hierarchies`` are
-    the hierarchy layer's choices when ``hierarchies`` is not given (an env's own).
-
-    Raises:
-        TypeError: ``action`` is neither; an option the layer does not take.
-        ValueError: an unknown name, or a bad option value.
-    """
-    if isinstance(action, type) and issubclass(action, ActionLayer):
-        cls = action
-    elif isinstance(action, str):
-        check_choice("action", action, sorted(ACTION_LAYERS))
-        cls = ACTION_LAYERS[action]
-    else:
-        raise TypeError(
-            f"action must be one of {sorted(ACTION_LAYERS)} or an ActionLayer subclass, got {action!r}"
-        )
-    options = {k: v for k, v in options.items() if v is not None}
-    if cls is HierarchyLayer and "hierarchies" not in options and default_hierarchies is not None:
-        options["hierarchies"] = list(default_hierarchies)
-    return cls(context, **options)

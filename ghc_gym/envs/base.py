@@ -13,7 +13,6 @@ in, arrays out) and MuJoCo steps; then the observation, the reward's terms, the 
 from __future__ import annotations
 
 import math
-from abc import abstractmethod
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -29,17 +28,15 @@ from ghc_gym.controller import (
     available_solvers,
     make_controller,
 )
-from ghc_gym.envs.action_layers import (
-    ACTION_MODES,
-    ActionContext,
-    ActionLayer,
-    make_action_layer,
-    resolve_action,
-)
+from ghc_gym.envs.action_layers import ActionContext, ActionLayer
+from ghc_gym.envs.conditions import ConditionModel, Conditions, with_tip_mass
 from ghc_gym.envs.failures import MAX_FALLBACK_TICKS, FailureMonitor, StepRecord, controlled_torque
+from ghc_gym.envs.hooks import EnvHooks
+from ghc_gym.envs.layers import ACTION_MODES, make_action_layer, resolve_action
+from ghc_gym.envs.limit_meter import LimitMeter
 from ghc_gym.envs.observation import OBS_TIME_BOUND, ObsEntry, ObservationLayout, TaskErrors, state_entries
 from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_state
-from ghc_gym.envs.simulation import Marker, SceneBuilder, Simulation
+from ghc_gym.envs.simulation import Simulation
 from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM, SmoothnessMeter
 from ghc_gym.envs.state import capture_state, restore_state
 from ghc_gym.envs.validation import (
@@ -66,7 +63,7 @@ MAX_FRAME_SIZE = 8192
 HIERARCHY_CHOICES = ("1>2>3", "1>3>2", "2>1>3", "2>3>1", "3>1>2", "3>2>1", "1>3", "2>3")
 
 
-class GHCEnv(gym.Env, EzPickle):
+class GHCEnv(EnvHooks, gym.Env, EzPickle):
     """Base class of the ghc_gym environments (see the subclasses for tasks and rewards).
 
     Keyword Args:
@@ -82,15 +79,15 @@ class GHCEnv(gym.Env, EzPickle):
         control_substeps: control ticks per env step (the policy acts every
             ``control_substeps * timestep`` seconds).
         timestep: simulation and control period [s].
-        action: the action layer (:mod:`ghc_gym.envs.action_layers`): ``"priorities"``,
-            ``"priority_rates"``, ``"hierarchies"``, or an ``ActionLayer`` subclass.
-        parametrization: ``"pairwise"`` (default) or ``"full"``; priority and rate layers.
-        transition_time: eq. 15 transition [s] to a new command (default 0: at once); priority
-            and hierarchy layers.
-        max_rate: the rate [1/s] an action of +-1 means (default 2); rate layer.
-        hierarchies: the hierarchy layer's choices (default: the env's :attr:`hierarchy_choices`).
-        action_mode: the ``-v1`` names: ``"alpha"`` = ``"priorities"``, ``"alpha_rate"`` =
-            ``"priority_rates"``.
+        action: the action layer (:mod:`ghc_gym.envs.layers`): ``"priorities"``,
+            ``"priority_rates"``, ``"hierarchies"``, the direct ``"torque"``, ``"joint_target"``,
+            ``"task_target"``, or an ``ActionLayer`` subclass; ``action_mode`` is the ``-v1``
+            name (``"alpha"``, ``"alpha_rate"``).
+        parametrization, transition_time, max_rate, hierarchies, dwell_time: the layer's options
+            of those names (None: the layer's default; each layer documents its own), e.g.
+            ``transition_time`` [s] of eq. 15; ``hierarchies`` defaults to the env's
+            :attr:`hierarchy_choices`.
+        action_options: further options of the layer (e.g. the joint PD's ``kp`` and ``kd``).
         allow_deletion: whether the action can delete (deactivate) the deletable tasks.
         controller_options: extra keyword arguments of the controller (e.g. ``regularization``).
         report_timing: add ``solve_time`` and ``controller_time`` [s, summed over the step's ticks]
@@ -104,6 +101,9 @@ class GHCEnv(gym.Env, EzPickle):
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
+        mass_mismatch, joint_damping, joint_friction, tip_mass, q_noise, v_noise, delay: model
+            mismatch, sensor noise and actuation delay (default 0: off), see
+            :mod:`~ghc_gym.envs.conditions`.
 
     **Checks.** Every argument and reset option is checked (:mod:`ghc_gym.envs.validation`): a
     value of the wrong kind raises ``TypeError``, a value out of range ``ValueError``, each naming
@@ -120,7 +120,10 @@ class GHCEnv(gym.Env, EzPickle):
     **Failures and the penalty** (:mod:`~ghc_gym.envs.failures`): a failure (QP failures beyond
     ``max_fallback_ticks``, an unstable simulation, a non-finite state) ends the episode as
     truncated, an unsafe joint state or an env's own condition terminates it; either way
-    ``info["termination_reason"]`` says why and the step pays :attr:`failure_penalty`.
+    ``info["termination_reason"]`` says why and the step pays :attr:`failure_penalty`. A direct
+    action layer (no QP) is checked for an unsafe state at every tick; the last observation of an
+    ended episode is clipped into the observation space if it left it
+    (``info["observation_clipped"]``).
 
     **Versions** (:mod:`~ghc_gym.envs.registration`; each env's docstring has its history): ``-v2``
     registers the learning set-up on the class, ``-v1`` is the class defaults.
@@ -157,6 +160,8 @@ class GHCEnv(gym.Env, EzPickle):
         transition_time: float | None = None,
         max_rate: float | None = None,
         hierarchies: Sequence[str] | None = None,
+        dwell_time: float | None = None,
+        action_options: dict[str, Any] | None = None,
         action_mode: str | None = None,
         allow_deletion: bool = True,
         controller_options: dict[str, Any] | None = None,
@@ -167,6 +172,13 @@ class GHCEnv(gym.Env, EzPickle):
         max_fallback_ticks: int = MAX_FALLBACK_TICKS,
         strict: bool = False,
         torque_rate_weight: float = 0.0,
+        mass_mismatch: float = 0.0,
+        joint_damping: float = 0.0,
+        joint_friction: float = 0.0,
+        tip_mass: float = 0.0,
+        q_noise: float = 0.0,
+        v_noise: float = 0.0,
+        delay: float = 0.0,
         **kwargs: Any,
     ) -> None:
         if kwargs:  # subclasses pass their own keyword arguments on; anything left is unknown
@@ -190,6 +202,9 @@ class GHCEnv(gym.Env, EzPickle):
         self.strict = check_bool("strict", strict)
         self.torque_rate_weight = check_real("torque_rate_weight", torque_rate_weight, low=0.0)
         self.robot = get_robot(robot)
+        conditions = Conditions(
+            mass_mismatch, joint_damping, joint_friction, tip_mass, q_noise, v_noise, delay
+        )
         self.preset = preset
         self.control_substeps = control_substeps
         self.render_mode = render_mode
@@ -198,7 +213,13 @@ class GHCEnv(gym.Env, EzPickle):
         self._episode_limit: int | None = None
 
         # The scene and its tasks.
-        self.sim = Simulation(self.robot, preset, scene=self._scene_builder(), timestep=timestep)
+        scene = self._scene_builder()
+        if conditions.tip_mass:
+            scene = with_tip_mass(scene, self.robot.ee_site, conditions.tip_mass)
+        self.sim = Simulation(self.robot, preset, scene=scene, timestep=timestep)
+        model = self.sim.model
+        links = [int(model.jnt_bodyid[model.joint(f"joint{j + 1}").id]) for j in range(self.robot.n_joints)]
+        self.conditions = ConditionModel(conditions, model, links, self.sim.dt)
         visual = self.sim.model.vis.global_  # the offscreen buffer must hold the requested frame
         visual.offwidth, visual.offheight = (
             max(visual.offwidth, self.width),
@@ -233,6 +254,9 @@ class GHCEnv(gym.Env, EzPickle):
             self.dt,
             self.robot.n_joints,
             self.sim.limits.tau_max,
+            self.sim.limits.q_min,
+            self.sim.limits.q_max,
+            tuple(int(np.size(getattr(t, "target", ()))) for t in self.tasks),
         )
         self.action_layer: ActionLayer = make_action_layer(
             action,
@@ -242,6 +266,8 @@ class GHCEnv(gym.Env, EzPickle):
             transition_time=transition_time,
             max_rate=max_rate,
             hierarchies=hierarchies,
+            dwell_time=dwell_time,
+            action_options=action_options,
         )
         self.action_space = self.action_layer.action_space
         # The observation.
@@ -251,82 +277,10 @@ class GHCEnv(gym.Env, EzPickle):
         self._episode = 0
         self._refreshed_key: tuple[int, float] | None = None
         self._errors = TaskErrors(self.controller.model, self.tasks)
+        self._measured_errors = TaskErrors(self.controller.model, self.tasks)
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
         self.smoothness = SmoothnessMeter(self.sim.limits.tau_max, self.sim.dt)
-
-    # ------------------------------------------------------------------ subclass hooks
-    def _scene_builder(self) -> SceneBuilder | None:
-        """Function adding the scene's bodies to the robot's MjSpec (default: none)."""
-        return None
-
-    @abstractmethod
-    def _make_tasks(self) -> list[Task]:
-        """The controller's tasks, in priority-matrix order."""
-
-    def _deletable_tasks(self) -> tuple[str, ...]:
-        """Names of the tasks the action may delete (default: all but ``"posture"``)."""
-        return tuple(t.name for t in self.tasks if t.name != "posture")
-
-    def _tracked_frames(self) -> tuple[str, ...]:
-        """Frames the robot model must track."""
-        return (self.robot.ee_site, self.robot.elbow_site)
-
-    @abstractmethod
-    def _reset_episode(
-        self, rng: np.random.Generator, options: dict[str, Any]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Draw targets and return the initial ``(q, alpha)``."""
-
-    def _after_reset(self) -> None:
-        """Set what depends on the start state (called after the simulation is reset)."""
-
-    def _worst_step_reward(self) -> float:
-        """The lowest reward one step can pay (every term at its bound); sets the failure penalty."""
-        return -10.0
-
-    def _extra_state(self) -> dict[str, Any]:
-        """Env-specific state for :meth:`get_state` (phases, obstacle motion, measurements)."""
-        return {}
-
-    def _set_extra_state(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`_extra_state` returned."""
-
-    def _start_step(self) -> None:
-        """Reset the per-step accumulators (called before a step's first tick)."""
-
-    def _before_tick(self) -> None:
-        """Update time-varying targets and measurements before a control tick."""
-
-    def _contact(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Measured contact ``(jacobian, wrench on the robot)`` for the controller, or None."""
-        return None
-
-    def _after_tick(self) -> None:
-        """Accumulate per-tick quantities after a simulation step."""
-
-    def _observation_entries(self) -> list[ObsEntry]:
-        """The env's own observation entries (targets, phase, forces, obstacle)."""
-        return []
-
-    def _observation_values(self) -> list[np.ndarray]:
-        """The values of :meth:`_observation_entries`, in order."""
-        return []
-
-    @abstractmethod
-    def _reward(self) -> tuple[float, dict[str, float]]:
-        """Reward of the last env step and its named terms (reads the state, changes nothing)."""
-
-    def _extra_info(self) -> dict[str, Any]:
-        """Env-specific ``info`` entries of a step."""
-        return {}
-
-    def _terminate(self) -> tuple[bool, str]:
-        """Whether the episode ends (beyond the common unsafe-state check), and why."""
-        return False, ""
-
-    def _render_markers(self) -> list[Marker]:
-        """Targets and paths drawn into rendered frames (default: none)."""
-        return []
+        self.limit_meter = LimitMeter(self.sim.limits, self.sim.dt)
 
     # ------------------------------------------------------------------ public API
     @property
@@ -421,15 +375,20 @@ class GHCEnv(gym.Env, EzPickle):
         q_start, v_start = start_state(options, self.sim.limits)
         self.controller.reset()
         q0, alpha0 = self._reset_episode(self.np_random, options)
+        draws = self.conditions.reset(seed)
         self.sim.reset(q0 if q_start is None else q_start, v_start)
         self._after_reset()
         self.action_layer.reset(alpha0)
+        q = self.sim.q
+        self.action_layer.start(q, self.controller.model.compute(q, np.zeros_like(q)).mass_matrix)
         self.smoothness.reset()
         self.failures.fallback_run = 0
         self._episode += 1  # the task targets changed: cached task errors are stale
         self._refresh()
         obs = self._observation()
         info = {"task_errors": self._named_errors(), "alpha": self.alpha, "time": self.time}
+        if self.conditions.conditions.active:
+            info["conditions"] = draws
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -442,10 +401,15 @@ class GHCEnv(gym.Env, EzPickle):
         self._start_step()
         smoothness = self.smoothness
         smoothness.start_step()
+        meter = self.limit_meter
+        meter.start_step()
+        sim = self.sim
         record = StepRecord()
         failure = ""
         priorities = layer.priorities if layer.drives_controller else None
         checked_step = self.failures.checked_step
+        delayed = self.conditions.delayed
+        unsafe = None if layer.drives_controller else self.failures.unsafe  # no QP keeps the bounds
         for _ in range(self.control_substeps):
             alpha = priorities(data.time) if priorities is not None else None
             self._refresh()
@@ -453,16 +417,23 @@ class GHCEnv(gym.Env, EzPickle):
             if failure:
                 break
             record.tau_ratio = max(record.tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
+            tau = delayed(tau)
             failure = checked_step(tau)
             if failure:
                 break
-            smoothness.tick(tau, self.sim.qacc)
+            smoothness.tick(tau, sim.qacc)
+            meter.tick(tau, sim.q, sim.v)
             self._after_tick()
+            if unsafe is not None and unsafe()[0]:
+                break  # the step ends at the first unsafe tick (the outcome terminates it)
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()
         obs = self._observation()
         reward, terms, terminated, truncated, reason = self._outcome(failure)
+        clipped_obs = bool(reason) and not self.observation_space.contains(obs.astype(np.float64))
+        if clipped_obs:  # the last state of a failed episode may lie outside the space: say so
+            obs = np.clip(obs, self.observation_space.low, self.observation_space.high)
         info = {
             "task_errors": self._named_errors(),
             "tau": self.sim.data.ctrl[self.sim._act].copy(),
@@ -474,6 +445,7 @@ class GHCEnv(gym.Env, EzPickle):
             "torque_rate": smoothness.torque_rate,
             "torque_variation": smoothness.variation,
             "jerk": smoothness.jerk,
+            **meter.info(),
             "reward_terms": terms,
             "fallback": record.fallback_ticks > 0,
             "fallback_ticks": record.fallback_ticks,
@@ -486,6 +458,7 @@ class GHCEnv(gym.Env, EzPickle):
             info.update(self.last_timing)
         if reason:
             info["termination_reason"] = reason
+            info["observation_clipped"] = clipped_obs
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), terminated, truncated, info
@@ -509,17 +482,29 @@ class GHCEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ the tick
     def _tick_torque(self, alpha: np.ndarray | None, record: StepRecord) -> tuple[np.ndarray | None, str]:
         """The torque of one control tick, or None and why the episode ends."""
-        sim = self.sim
+        sim, layer = self.sim, self.action_layer
+        time = sim.data.time
+        q, v = self.conditions.measure(time, sim.q, sim.v)
         if alpha is None:  # a layer that commands torques itself: checked, never NaN into MuJoCo
-            tau = np.asarray(self.action_layer.torque(sim.q, sim.v, sim.bias), dtype=float)
+            bias = self.controller.model.compute(q, v).bias  # the nominal model, as the controller's
+            tau = np.asarray(layer.torque(time, q, v, bias), dtype=float)
             if tau.shape != (sim.n,) or not np.all(np.isfinite(tau)):
                 raise ValueError(
-                    f"action layer {self.action_layer.name!r} must return {sim.n} finite torques, got {tau!r}"
+                    f"action layer {layer.name!r} must return {sim.n} finite torques, got {tau!r}"
                 )
             return tau, ""
-        return controlled_torque(
-            self.controller, self.failures, sim.q, sim.v, alpha, self._contact(), record, self.strict
-        )
+        moved = []
+        if layer.moves_targets:  # the layer's offsets hold for this tick only
+            moved = [(self.tasks[k], self.tasks[k].target) for k in layer.task_offsets(time)]
+            for (task, target), offset in zip(moved, layer.task_offsets(time).values(), strict=True):
+                task.target = target + offset
+        try:
+            return controlled_torque(
+                self.controller, self.failures, q, v, alpha, self._contact(), record, self.strict
+            )
+        finally:
+            for task, target in moved:
+                task.target = target
 
     def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
         """``(reward, terms, terminated, truncated, reason)`` of a step; an early end pays the penalty.
@@ -567,11 +552,14 @@ class GHCEnv(gym.Env, EzPickle):
         ]
 
     def _observation(self) -> np.ndarray:
+        key = (self._episode, self.sim.data.time)
+        q, v = self.conditions.measure(key[1], self.sim.q, self.sim.v)
+        errors = self._measured_errors.at(key, q, v) if self.conditions.noisy else self._task_errors()
         return np.concatenate(
             [
-                self.sim.q,
-                self.sim.v,
-                *self._task_errors(),
+                q,
+                v,
+                *errors,
                 *self.action_layer.observation_values(),
                 *self._observation_values(),
                 [self.sim.time],

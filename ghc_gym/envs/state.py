@@ -49,7 +49,8 @@ def capture_state(env: Any) -> dict[str, Any]:
     ``mocap_pos``, ``mocap_quat``, plus a copy of its whole data as ``mjdata``, whose derived
     quantities the next tick reads), the action layer's state (the priorities, their eq. 15
     transition or integrated parameters), the previous tick's torque and acceleration (the
-    torque rate and jerk of the next tick), every task's targets and internal state (integrators,
+    torque rate and jerk of the next tick), the conditions' delay queue, noise generator and
+    draws (:mod:`~ghc_gym.envs.conditions`), every task's targets and internal state (integrators,
     the force task's contact hysteresis), the fallback count, the env's own state (phases,
     obstacle motion, measurements) and the state of ``np_random``. Wrappers' counters (the time
     limit's step count) are not part of it. The dict holds copies and pickles.
@@ -66,6 +67,7 @@ def capture_state(env: Any) -> dict[str, Any]:
         "tasks": {t.name: _object_state(t) for t in env.tasks},
         "fallback_run": env.failures.fallback_run,
         "smoothness": env.smoothness.get_state(),
+        "conditions": env.conditions.get_state(),
         "refreshed": env._refreshed_key == (env._episode, data.time),
         "np_random": copy.deepcopy(env.np_random.bit_generator.state),
         "extra": copy.deepcopy(env._extra_state()),
@@ -84,7 +86,7 @@ def restore_state(env: Any, state: dict[str, Any]) -> None:
         ValueError: it is missing entries or comes from a different env or robot.
     """
     state = check_mapping("state", state, allow_none=False)
-    required = (*_MJ_STATE, "time", "action", "tasks", "smoothness", "np_random", "extra")
+    required = (*_MJ_STATE, "time", "action", "tasks", "smoothness", "conditions", "np_random", "extra")
     missing = [k for k in required if k not in state]
     if missing:
         raise ValueError(f"state is missing {missing}; pass a dict from get_state()")
@@ -120,6 +122,7 @@ def restore_state(env: Any, state: dict[str, Any]) -> None:
         _restore_object(task, state["tasks"][task.name])
     env.failures.fallback_run = int(state["fallback_run"])
     env.smoothness.set_state(copy.deepcopy(state["smoothness"]))
+    env.conditions.set_state(state["conditions"])
     env.np_random.bit_generator.state = copy.deepcopy(state["np_random"])
     env._set_extra_state(copy.deepcopy(state["extra"]))
     env._episode += 1  # cached task errors are stale; the refresh is as it was

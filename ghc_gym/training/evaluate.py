@@ -16,8 +16,13 @@ which a joint bound was active; ``jerk``, the joint-jerk integral
 ``sum_k ||q''_k - q''_{k-1}||_1`` over every control tick [rad/s^2]; ``torque_rate``, the root
 mean square torque rate of the ticks [1/s of the torque range]; ``torque_variation``, the
 episode's torque variation [torque ranges] (all three from :mod:`~ghc_gym.envs.smoothness`);
-``fallbacks``, steps in which a QP
-failed; ``length``, steps per episode. ``results.json`` also holds every episode's return
+``fallbacks``, steps in which a QP failed; ``velocity_violations``, ``position_violations`` and
+``saturated_ticks``, control ticks beyond the velocity bound, outside the position range and at
+the torque bound, and ``energy``, the torques' work ``sum |tau . v| dt`` [J]
+(:mod:`~ghc_gym.envs.limit_meter`); ``collisions``, steps with a collision (envs with obstacles);
+``ended_early``, the fraction of episodes that a failure or an unsafe state ended; ``length``,
+steps per episode. With ``conditions`` (:mod:`~ghc_gym.envs.conditions`) every policy plays
+under them, and ``condition`` names them. ``results.json`` also holds every episode's return
 (``episode_returns[spec][policy][episode]``), for paired comparisons on the shared seeds.
 """
 
@@ -39,7 +44,15 @@ from ghc_gym.training.config import parse_kwargs
 from ghc_gym.training.policies import RunSetup, load_policies, spec_setup
 from ghc_gym.training.statistics import summarize
 
-__all__ = ["add_evaluate_arguments", "evaluate", "main", "run_episode"]
+__all__ = [
+    "add_evaluate_arguments",
+    "condition_label",
+    "evaluate",
+    "evaluate_conditions",
+    "main",
+    "parse_condition",
+    "run_episode",
+]
 
 
 def make_env(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | None, **extra: Any) -> gym.Env:
@@ -71,6 +84,8 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
     obs, info = env.reset(seed=seed)
     names = list(base.task_names)
     total, steps, limits, fallbacks, jerk, rate_sq, variation = 0.0, 0, 0, 0, 0.0, 0.0, 0.0
+    counts = dict.fromkeys(("velocity_violations", "position_violations", "saturated_ticks", "energy"), 0.0)
+    collisions = 0
     errors = np.zeros(len(names))
     series: dict[str, list] = {"time": [], "alpha": [], "errors": []}
     if frames is not None:
@@ -89,6 +104,9 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         jerk += info["jerk"]
         rate_sq += info["torque_rate"] ** 2
         variation += info["torque_variation"]
+        for key in counts:
+            counts[key] += info[key]
+        collisions += bool(info.get("collision", False))
         if record:
             series["time"].append(info["time"])
             series["alpha"].append(np.asarray(info["alpha"]).ravel())
@@ -108,6 +126,9 @@ def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, fram
         "torque_rate": float(np.sqrt(rate_sq / steps)),
         "torque_variation": variation,
         "fallbacks": fallbacks,
+        **counts,
+        "collisions": collisions,
+        "ended_early": float("termination_reason" in info),
         "length": steps,
     }
     return metrics, ({k: np.array(v) for k, v in series.items()} if record else None)
@@ -284,6 +305,7 @@ def evaluate(
     figures: bool = True,
     video: bool = False,
     verbose: bool = True,
+    conditions: dict[str, float] | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate policy specs on the same seeded episodes.
 
@@ -301,6 +323,9 @@ def evaluate(
         figures: write a figure of the first episode of each policy.
         video: write a video of the first episode of each policy.
         verbose: print the table.
+        conditions: env arguments of model mismatch, noise and delay (``{"mass_mismatch": 0.2}``)
+            under which every policy plays, on top of its set-up (not an override of a run's
+            set-up: the ``condition`` column names them).
 
     Returns:
         One row per spec (see the module docstring for the columns).
@@ -323,6 +348,8 @@ def evaluate(
         for p_index, policy in enumerate(policies):
             own = getattr(policy, "setup", None) if note == "run" else None
             play = own if own is not None else setup
+            if conditions:
+                play = RunSetup(play.env_id, {**play.env_kwargs, **conditions}, play.max_episode_steps)
             env = make_env(play.env_id, play.env_kwargs, play.max_episode_steps)
             env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
             results = []
@@ -354,6 +381,8 @@ def evaluate(
         reference.close()
         row = _summarize(spec, per_policy)
         row["setup"] = note
+        if conditions is not None:
+            row["condition"] = condition_label(conditions)
         rows.append(row)
         played[spec] = {
             "env_id": setup.env_id,
@@ -370,6 +399,7 @@ def evaluate(
             writer.writeheader()
             writer.writerows(rows)
         meta = {
+            "conditions": conditions,
             "env_id": env_id,
             "env_kwargs": env_kwargs,
             "seeds": seeds,
@@ -385,6 +415,71 @@ def evaluate(
         (out_dir / "results.md").write_text(header + format_table(rows, markdown=True))
         if verbose:
             print(f"wrote {out_dir / 'results.csv'}, results.json, results.md and figures/ in {out_dir}")
+    return rows
+
+
+def condition_label(conditions: dict[str, float]) -> str:
+    """``"nominal"``, or ``"mass_mismatch=0.2,delay=0.005"``."""
+    return ",".join(f"{k}={v:g}" for k, v in conditions.items()) or "nominal"
+
+
+def parse_condition(text: str) -> dict[str, float]:
+    """``"nominal"`` or ``NAME=VALUE[,NAME=VALUE...]`` with the names of the env's conditions.
+
+    Raises:
+        ValueError: an unknown name or a value that is not a number.
+    """
+    from ghc_gym.envs.conditions import Conditions
+
+    if text.strip() == "nominal":
+        return {}
+    known = list(Conditions().as_dict())
+    out: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        if not sep or name not in known:
+            raise ValueError(f"--condition {text!r}: give 'nominal' or NAME=VALUE pairs with NAME in {known}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ValueError(f"--condition {text!r}: {name} must be a number, got {value!r}") from None
+    Conditions(**out)  # checks the ranges, naming the argument
+    return out
+
+
+def evaluate_conditions(
+    specs: Sequence[str],
+    conditions: Sequence[dict[str, float]],
+    out: str | Path | None = None,
+    verbose: bool = True,
+    **options: Any,
+) -> list[dict[str, Any]]:
+    """:func:`evaluate` once per condition (each in ``out/<condition>/``), and one table of all.
+
+    Writes ``conditions.csv``, ``conditions.json`` and ``conditions.md`` in ``out``: one row per
+    condition and policy.
+    """
+    out_dir = Path(out) if out is not None else None
+    rows: list[dict[str, Any]] = []
+    for condition in conditions:
+        label = condition_label(condition)
+        sub = out_dir / _slug(label) if out_dir is not None else None
+        rows += evaluate(specs, out=sub, verbose=False, conditions=dict(condition), **options)
+    keys = ["condition", "policy"] + [k for k in rows[0] if k not in ("condition", "policy")]
+    rows = [{k: r.get(k, "") for k in keys} for r in rows]
+    if verbose:
+        print(format_table(rows), end="")
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with (out_dir / "conditions.csv").open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=keys)
+            writer.writeheader()
+            writer.writerows(rows)
+        (out_dir / "conditions.json").write_text(
+            json.dumps({"conditions": list(conditions), "results": rows}, indent=2)
+        )
+        (out_dir / "conditions.md").write_text(format_table(rows, markdown=True))
     return rows
 
 
@@ -416,6 +511,15 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
     parser.add_argument("--out", default="evaluation", help="output folder (default: %(default)s)")
     parser.add_argument("--no-figures", action="store_true", help="no episode figures")
     parser.add_argument("--video", action="store_true", help="an MP4 (or GIF) of one episode per policy")
+    parser.add_argument(
+        "--condition",
+        action="append",
+        default=None,
+        metavar="COND",
+        help="evaluate under model mismatch, noise or delay: 'nominal' or NAME=VALUE[,NAME=VALUE] "
+        "with NAME in mass_mismatch, joint_damping, joint_friction, tip_mass, q_noise, v_noise, delay "
+        "(repeatable: one table per condition and conditions.md of all)",
+    )
     return parser
 
 
@@ -426,19 +530,22 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit("--episodes must be >= 1")
     try:
         env_kwargs = parse_kwargs(args.env_kwargs) if args.env_kwargs is not None else None
+        conditions = [parse_condition(c) for c in args.condition] if args.condition else None
     except ValueError as exc:
         raise SystemExit(f"ghc-gym evaluate: {exc}") from exc
-    evaluate(
-        args.policy,
-        args.env,
-        env_kwargs,
-        episodes=args.episodes,
-        seed=args.seed,
-        max_episode_steps=args.max_episode_steps,
-        out=args.out,
-        figures=not args.no_figures,
-        video=args.video,
-    )
+    options = {
+        "env_id": args.env,
+        "env_kwargs": env_kwargs,
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "max_episode_steps": args.max_episode_steps,
+        "figures": not args.no_figures,
+        "video": args.video,
+    }
+    if conditions is not None:
+        evaluate_conditions(args.policy, conditions, out=args.out, **options)
+    else:
+        evaluate(args.policy, out=args.out, **options)
     return 0
 
 

@@ -1,0 +1,107 @@
+r"""The action-space study: every layer's policies and the rules under mismatch, noise and delay.
+
+One factor at a time. Evaluates the given policy specs on held-out seeds under each condition
+(:func:`ghc_gym.training.evaluate.evaluate_conditions`), writes
+``<out>/conditions.{csv,json,md}`` and one evaluation folder per condition, and plots the return
+(IQM) and the velocity-bound violations against the mass mismatch per policy
+(``<out>/mass_mismatch.png``).
+
+Usage::
+
+    python agents/action_spaces.py --env ghc_gym/KukaObstacle-v2 \\
+        --out agents/results/action_spaces/KukaObstacle-v2 \\
+        --policy sb3:RUN_DIR ... --policy scripted:near=0.2 --policy "fixed:2>1>3"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ghc_gym.machine import limit_threads  # noqa: E402
+from ghc_gym.training.evaluate import evaluate_conditions, parse_condition  # noqa: E402
+
+#: One factor at a time (the study's conditions).
+CONDITIONS = [
+    "nominal",
+    "mass_mismatch=0.1",
+    "mass_mismatch=0.2",
+    "mass_mismatch=0.3",
+    "q_noise=0.001,v_noise=0.01",
+    "delay=0.001",
+    "delay=0.005",
+]
+
+
+def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
+    """Return IQM and velocity violations against the mass mismatch, one line per policy."""
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for policy in policies:
+        points = []
+        for r in rows:
+            if r["policy"] != policy:
+                continue
+            label = r["condition"]
+            if label == "nominal":
+                points.append((0.0, r))
+            elif label.startswith("mass_mismatch=") and "," not in label:
+                points.append((float(label.split("=")[1]), r))
+        points.sort(key=lambda p: p[0])
+        if not points:
+            continue
+        x = [100 * p[0] for p in points]
+        ax_r.plot(x, [p[1]["iqm"] for p in points], marker="o", label=policy)
+        ax_v.plot(x, [p[1]["velocity_violations"] for p in points], marker="o", label=policy)
+    ax_r.set_xlabel("mass and inertia mismatch m [%] (factor in [1 - m, 1 + m])")
+    ax_r.set_ylabel("return, IQM over episodes [-]")
+    ax_r.set_title("return under mass mismatch")
+    ax_v.set_xlabel("mass and inertia mismatch m [%] (factor in [1 - m, 1 + m])")
+    ax_v.set_ylabel("control ticks above v_max per episode [-]")
+    ax_v.set_title("velocity-bound violations")
+    for ax in (ax_r, ax_v):
+        ax.grid(alpha=0.3)
+    ax_v.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    """Run the study's evaluation (see the module docstring)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", required=True, help="env id of the deterministic policies")
+    parser.add_argument("--policy", action="append", required=True, metavar="SPEC")
+    parser.add_argument("--condition", action="append", default=None, help="default: the study's list")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=1000, help="first held-out seed")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args()
+    limit_threads()
+    conditions = [parse_condition(c) for c in (args.condition or CONDITIONS)]
+    out = Path(args.out)
+    rows = evaluate_conditions(
+        args.policy,
+        conditions,
+        out=out,
+        env_id=args.env,
+        env_kwargs={},  # the rules and fixed orders in the registered set-up; runs in their own
+        episodes=args.episodes,
+        seed=args.seed,
+        figures=False,
+    )
+    plot_mass_mismatch(rows, out / "mass_mismatch.png")
+    command = {"env": args.env, "policies": args.policy, "conditions": args.condition or CONDITIONS}
+    (out / "command.json").write_text(json.dumps(command, indent=2))
+    print(f"wrote {out}/conditions.md and {out}/mass_mismatch.png")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

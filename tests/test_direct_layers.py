@@ -1,0 +1,198 @@
+"""The direct action layers: torque, joint targets through a PD, task targets under a fixed
+hierarchy. Each is checked against the formula its docstring states, on the ticks it applies."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ghc_gym  # noqa: F401
+from ghc_gym.envs.direct_layers import DEFAULT_PD_FREQUENCY
+
+
+def _recording(env):
+    """Record the torque MuJoCo receives at every tick (``env.sim.step``)."""
+    ticks = []
+    step = env.sim.step
+
+    def record(tau):
+        ticks.append((env.sim.data.time, np.array(tau, dtype=float)))
+        step(tau)
+
+    env.sim.step = record
+    return ticks
+
+
+def test_torque_layer_scales_clips_reports_and_runs_no_qp(monkeypatch):
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="torque").unwrapped  # transition 0.1 s = a step
+    env.reset(seed=0)
+    monkeypatch.setattr(env.controller, "compute", lambda *a, **k: pytest.fail("the controller ran"))
+    tau_max = env.sim.limits.tau_max
+    ticks = _recording(env)
+    action = np.array([2.0, -0.25, 0.1, 0.0, 0.01, -0.01, 0.0], dtype=np.float32)  # the first is clipped
+    _, _, terminated, truncated, info = env.step(action)
+    assert info["action_clipped"] and not terminated and not truncated
+    target = np.clip(action, -1, 1) * tau_max
+    period = env.transition_time
+    for t, tau in ticks:  # eq. 15's profile from zero to the command over the transition
+        s = 0.5 - 0.5 * math.cos(math.pi * min(t / period, 1.0))
+        np.testing.assert_allclose(tau, s * target, rtol=0, atol=1e-12)
+    assert not env.step(np.clip(action, -1, 1))[-1]["action_clipped"]
+    with pytest.raises(ValueError, match="encode|cannot command a hierarchy"):
+        env.encode_action("1>2>3")
+    for bad in (np.zeros(6), np.full(7, np.nan)):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+
+
+def test_torque_layer_ends_an_unsafe_episode_at_the_tick_and_keeps_the_observation_in_its_space():
+    env = gym.make("ghc_gym/KukaObstacle-v1", action="torque").unwrapped  # 1.5 N m on a light wrist
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        obs, reward, terminated, truncated, info = env.step(np.ones(7, dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and info["termination_reason"] == "joint velocity far beyond its bound"
+    assert env.observation_space.contains(obs) and reward == env.failure_penalty
+    assert isinstance(info["observation_clipped"], bool)
+
+
+def test_joint_target_layer_holds_moves_by_its_speed_and_applies_the_nominal_pd():
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", preset="real", transition_time=None)
+    env = env.unwrapped
+    obs, _ = env.reset(seed=1)
+    layer = env.action_layer
+    q0 = env.sim.q
+    lim = env.sim.limits
+    np.testing.assert_allclose(layer.q_target, q0)
+    # kp and kd as documented: a critically damped oscillator with the nominal inertia at q0
+    inertia = np.diag(env.controller.model.compute(q0, np.zeros(7)).mass_matrix)
+    np.testing.assert_allclose(layer.kp, DEFAULT_PD_FREQUENCY**2 * inertia)
+    np.testing.assert_allclose(layer.kd, 2 * DEFAULT_PD_FREQUENCY * inertia)
+    ticks = _recording(env)
+    calls = []
+    torque = layer.torque
+
+    def spy(time, q, v, bias):
+        calls.append((q.copy(), v.copy(), bias.copy()))
+        return torque(time, q, v, bias)
+
+    layer.torque = spy
+    action = np.array([1.0, -1.0, 0.5, 0.0, 0.0, 0.0, 0.0], dtype=np.float32)
+    obs, *_ = env.step(action)
+    target = np.clip(q0 + action.astype(float) * layer.max_speed * env.dt, lim.q_min, lim.q_max)
+    np.testing.assert_allclose(layer.q_target, target, atol=1e-12)
+    (q, v, bias), (_, tau) = calls[-1], ticks[-1]
+    np.testing.assert_allclose(bias, env.controller.model.compute(q, v).bias, atol=1e-12)  # nominal h
+    expected = np.clip(layer.kp * (target - q) - layer.kd * v + bias, -lim.tau_max, lim.tau_max)
+    np.testing.assert_allclose(tau, expected, atol=1e-12)
+    # the observation holds the target scaled to the range
+    scaled = env.observation_layout.read(obs, "q_target")
+    np.testing.assert_allclose(scaled, (target - (lim.q_min + lim.q_max) / 2) / ((lim.q_max - lim.q_min) / 2))
+    # with gravity on and a zero action the PD holds the posture (h compensated): drift < 0.01 rad
+    env.reset(seed=1)
+    q0 = env.sim.q
+    for _ in range(20):
+        env.step(np.zeros(7, dtype=np.float32))
+    assert np.abs(env.sim.q - q0).max() < 0.01
+
+
+def test_joint_target_targets_stay_in_the_position_range():
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"max_speed": 20.0})
+    env = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.ones(7, dtype=np.float32))
+    np.testing.assert_array_equal(env.action_layer.q_target, env.sim.limits.q_max)
+
+
+def test_task_target_layer_with_no_offset_is_the_fixed_hierarchy():
+    """Zero offsets: bit-identical to the priority layer holding the same hierarchy."""
+    moved = gym.make("ghc_gym/KukaObstacle-v2", action="task_target", action_options={"hierarchy": "2>1>3"})
+    fixed = gym.make("ghc_gym/KukaObstacle-v2", action="priorities", transition_time=0.0)
+    a, _ = moved.reset(seed=4)
+    b, _ = fixed.reset(seed=4, options={"hierarchy": "2>1>3"})
+    hold = fixed.unwrapped.encode_action("2>1>3")
+    own = [n for n in moved.unwrapped.observation_layout.names if n not in ("target_offset", "alpha")]
+    for _ in range(15):
+        a, ra, *_ = moved.step(np.zeros(3, dtype=np.float32))
+        b, rb, *_ = fixed.step(hold)
+        assert ra == rb
+        for name in own:
+            np.testing.assert_array_equal(
+                moved.unwrapped.observation_layout.read(a, name),
+                fixed.unwrapped.observation_layout.read(b, name),
+            )
+
+
+def test_task_target_layer_moves_the_controllers_target_only_during_the_tick():
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="task_target", transition_time=0.0).unwrapped
+    env.reset(seed=2)
+    task = env.tasks[env.task_names.index("ee")]
+    nominal = task.target.copy()
+    seen = []
+    compute = env.controller.compute
+
+    def spy(*args, **kwargs):
+        seen.append(task.target.copy())
+        return compute(*args, **kwargs)
+
+    env.controller.compute = spy
+    action = np.array([1.0, -0.5, 0.0], dtype=np.float32)
+    _, _, _, _, info = env.step(action)
+    offset = action * env.action_layer.max_offset
+    for target in seen:
+        np.testing.assert_allclose(target, nominal + offset, atol=1e-15)
+    np.testing.assert_array_equal(task.target, nominal)  # restored: errors and reward use the env's
+    q = env.sim.q
+    tip = env.controller.model.compute(q, np.zeros_like(q)).frames["ee"].position
+    assert math.isclose(info["task_errors"]["ee"], float(np.linalg.norm(tip - nominal)), rel_tol=1e-9)
+    assert env.task_names == ("avoid", "ee", "posture")
+    assert env.action_layer.hierarchy == "2>1>3"  # the moved task on top, the others in order
+
+
+@pytest.mark.parametrize(
+    "options, error, match",
+    [
+        ({"task": "nope"}, ValueError, "task"),
+        ({"hierarchy": "1>2"}, ValueError, "hierarchy"),
+        ({"hierarchy": "1>2"}, ValueError, "hierarchy"),
+        ({"max_offset": -0.1}, ValueError, "max_offset"),
+        ({"bogus": 1}, TypeError, "bogus"),
+    ],
+)
+def test_task_target_options_are_checked(options, error, match):
+    with pytest.raises(error, match=match):
+        gym.make("ghc_gym/KukaObstacle-v2", action="task_target", action_options=options)
+
+
+@pytest.mark.parametrize(
+    "options, error, match",
+    [
+        ({"kp": -1.0}, ValueError, "kp"),
+        ({"kd": [1.0, 2.0]}, TypeError, "kd"),
+        ({"max_speed": 0.0}, ValueError, "max_speed"),
+        ({"transition_time": 0.1}, ValueError, "must not repeat"),
+    ],
+)
+def test_joint_target_options_are_checked(options, error, match):
+    with pytest.raises(error, match=match):
+        gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", action_options=options)
+
+
+def test_the_hierarchy_layers_dwell_time_holds_a_switch_back_and_says_so():
+    env = gym.make("ghc_gym/KukaObstacle-v2", dwell_time=0.3).unwrapped  # a decision every 0.1 s
+    env.reset(seed=0)
+    layer = env.action_layer
+    held = []
+    for a in [1, 2, 2, 2, 3, 3, 1]:
+        held.append(env.step(a)[-1]["action_clipped"])
+        if not held[-1]:
+            assert layer.encode(layer._alpha_to) == a
+    # t = 0: switch; 0.1, 0.2: held; 0.3: switch; 0.4, 0.5: held; 0.6: switch
+    assert held == [False, True, True, False, True, True, False]
+    with pytest.raises(ValueError, match="dwell_time"):
+        gym.make("ghc_gym/KukaObstacle-v2", dwell_time=-1.0)
+    with pytest.raises(TypeError, match="dwell_time"):
+        gym.make("ghc_gym/KukaObstacle-v2", action="priorities", dwell_time=0.2)
