@@ -23,6 +23,10 @@ MODELS = {
         "sb3:agents/logs/v2/ppo/ghc_gym-KukaCrossing-v1_*",
         0,
     ),
+    **{
+        f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
+        for env in ("KukaPrioritySwitch-v2", "KukaForce-v2", "KukaLemniscate-v2")
+    },
 }
 
 
