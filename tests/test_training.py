@@ -4,6 +4,7 @@ Cost control: 250 Hz control (``timestep=0.004``, ``control_substeps=5``; the po
 50 Hz) and episodes of 25 steps; a few hundred training steps per algorithm.
 """
 
+import argparse
 import json
 import os
 import subprocess
@@ -493,3 +494,62 @@ def test_a_glob_keeps_the_runs_with_a_model_and_says_which_it_left_out(capsys):
     policies = load_policies(f"sb3:{runs}/KukaObstacle-v1_*", env)
     assert [p.path.parent.name for p in policies] == ["KukaObstacle-v1_2"]
     assert "left out the matches without a model" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--num-env-runners", "2"], "options of --backend rllib"),
+        (["--address", "127.0.0.1:6379"], "options of --backend rllib"),
+        (["--backend", "rllib", "--algo", "sac"], "runs PPO only"),
+        (["--backend", "rllib", "--n-envs", "4"], "options of the sb3 backend"),
+    ],
+)
+def test_the_backends_options_are_never_ignored(args, message):
+    from ghc_gym.training.train import add_train_arguments, run
+
+    parser = add_train_arguments(argparse.ArgumentParser())
+    argv = ["--env", "ghc_gym/KukaObstacle-v2", *args]
+    if "--algo" not in args:
+        argv += ["--algo", "ppo"]
+    with pytest.raises(SystemExit, match=message):
+        run(parser.parse_args(argv))
+
+
+def test_evaluation_conditions_are_parsed_and_checked():
+    from ghc_gym.training.evaluate import condition_label, parse_condition
+
+    assert parse_condition("nominal") == {}
+    parsed = parse_condition("mass_mismatch=0.2,delay=0.005")
+    assert parsed == {"mass_mismatch": 0.2, "delay": 0.005}
+    assert condition_label(parsed) == "mass_mismatch=0.2,delay=0.005" and condition_label({}) == "nominal"
+    with pytest.raises(ValueError, match="NAME in"):
+        parse_condition("mass=0.2")
+    with pytest.raises(ValueError, match="must be a number"):
+        parse_condition("delay=soon")
+    with pytest.raises(ValueError, match="mass_mismatch"):
+        parse_condition("mass_mismatch=2")
+
+
+def test_evaluation_under_conditions_writes_one_table_of_all(tmp_path):
+    from ghc_gym.training.evaluate import evaluate_conditions
+
+    rows = evaluate_conditions(
+        ["fixed:2>1>3"],
+        [{}, {"mass_mismatch": 0.3}],
+        out=tmp_path,
+        verbose=False,
+        env_id="ghc_gym/KukaObstacle-v2",
+        episodes=1,
+        seed=1000,
+        max_episode_steps=20,
+        figures=False,
+    )
+    assert [r["condition"] for r in rows] == ["nominal", "mass_mismatch=0.3"]
+    assert rows[0]["return"] != rows[1]["return"]  # the mismatch changes MuJoCo's arm
+    assert (tmp_path / "conditions.md").is_file() and (
+        tmp_path / "mass_mismatch_0_3" / "results.json"
+    ).is_file()
+    for key in ("velocity_violations", "position_violations", "saturated_ticks", "energy", "ended_early"):
+        assert key in rows[0]
+    assert rows[0]["energy"] > 0.0

@@ -41,7 +41,8 @@ import numpy as np
 
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.policies import RunSetup, load_policies, spec_setup
+from ghc_gym.training.policies import load_policies, spec_setup
+from ghc_gym.training.run_setup import RunSetup
 from ghc_gym.training.statistics import summarize
 
 __all__ = [

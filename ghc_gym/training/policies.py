@@ -31,7 +31,6 @@ import glob
 import inspect
 import pickle
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule, SchedulePolicy
+from ghc_gym.training.run_setup import RunSetup
 
 __all__ = [
     "FixedPolicy",
@@ -162,21 +162,6 @@ class RandomPolicy:
         return (actions[0] if single else actions), state
 
 
-@dataclass(frozen=True)
-class RunSetup:
-    """The env a learned policy was trained in: id, keyword arguments, episode limit.
-
-    Attributes:
-        env_id: the env id.
-        env_kwargs: its keyword arguments (``max_episode_steps`` apart).
-        max_episode_steps: the episode limit (None: the registered one).
-    """
-
-    env_id: str
-    env_kwargs: dict[str, Any]
-    max_episode_steps: int | None
-
-
 class SB3Policy:
     """A stable-baselines3 model of a training run (zoo or ``ghc-gym train`` layout).
 
@@ -244,9 +229,22 @@ def _is_run(path: str) -> bool:
     return True
 
 
+def _is_rllib_run(path: str) -> bool:
+    p = Path(path)
+    p = p.parent if p.name == "checkpoint" else p
+    return (p / "ghc_gym_run.json").is_file() and (p / "checkpoint").is_dir()
+
+
 def spec_setup(spec: str) -> RunSetup | None:
-    """The training set-up of a ``sb3:`` or ``cmaes:`` spec's first run (None for other specs)."""
+    """The training set-up of a learned spec's first run (``sb3:``, ``cmaes:``, ``rllib:``; else None)."""
     kind, _, arg = spec.partition(":")
+    if kind == "rllib":
+        import json
+
+        path = Path(_paths(arg, _is_rllib_run)[0])
+        path = path.parent if path.name == "checkpoint" else path
+        record = json.loads((path / "ghc_gym_run.json").read_text())
+        return RunSetup(record["env_id"], dict(record["env_kwargs"]), record["max_episode_steps"])
     if kind == "sb3":
         from ghc_gym.training.zoo import read_run
 
@@ -334,6 +332,12 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
         from ghc_gym.training.cmaes import ProfilePolicy
 
         return [ProfilePolicy.load(p, env) for p in _paths(arg, _is_profile)]
+    if kind == "rllib":
+        try:
+            from ghc_gym.training.rllib_policy import RLlibPolicy
+        except ImportError as exc:  # pragma: no cover - the rllib extra is not installed
+            raise ValueError(f"rllib: needs the rllib extra (pip install -e '.[rllib]'): {exc}") from None
+        return [RLlibPolicy(p, env) for p in _paths(arg, _is_rllib_run)]
     if kind == "fixed":
         return [FixedPolicy(env, hierarchy=arg.strip())]
     if kind == "alpha":
@@ -348,6 +352,7 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     if kind == "random":
         return [RandomPolicy(env.action_space, int(arg) if arg else 0)]
     raise ValueError(
-        f"unknown policy spec {spec!r}: use sb3:PATH, cmaes:PATH, fixed:1>2>3, alpha:v12,v13,v23, "
+        f"unknown policy spec {spec!r}: use sb3:PATH, cmaes:PATH, rllib:PATH, fixed:1>2>3, "
+        "alpha:v12,v13,v23, "
         "schedule:paper, scripted or random"
     )

@@ -103,7 +103,24 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
     parser.add_argument("-v", "--verbose", type=int, default=1)
+    cluster = parser.add_argument_group("RLlib (--backend rllib, PPO only; the rllib extra)")
+    cluster.add_argument(
+        "--backend",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3: stable-baselines3 through rl-baselines3-zoo (and the built-in CMA-ES); rllib: "
+        "RLlib's PPO on a Ray cluster (default: %(default)s)",
+    )
+    cluster.add_argument("--address", default=None, help="a running Ray cluster (default: start a local one)")
+    cluster.add_argument("--num-env-runners", type=int, default=None, help="env-runner processes (default 1)")
+    cluster.add_argument(
+        "--num-envs-per-env-runner", type=int, default=None, help="envs per env runner (default 1)"
+    )
     return parser
+
+
+#: The options that only the RLlib backend takes.
+RLLIB_OPTIONS = ("address", "num_env_runners", "num_envs_per_env_runner")
 
 
 def _resolve(args: argparse.Namespace, seed: int) -> dict[str, Any]:
@@ -178,8 +195,60 @@ def train(config: dict[str, Any], log_folder: str | Path) -> Path:
     return run_dir
 
 
+def _run_rllib(args: argparse.Namespace) -> int:
+    """``ghc-gym train --backend rllib``: RLlib's PPO, one run per seed."""
+    if args.algo != "ppo":
+        raise SystemExit(f"ghc-gym train: --backend rllib runs PPO only, not {args.algo}")
+    ignored = [f"--{n}" for n in ("n_envs", "checkpoint_freq") if getattr(args, n)]
+    if ignored:
+        raise SystemExit(f"ghc-gym train: {ignored} are options of the sb3 backend; use --num-env-runners")
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None or importlib.util.find_spec("ray.rllib") is None:
+        raise SystemExit(
+            "ghc-gym train: --backend rllib needs RLlib: pip install -e '.[rllib]' (in an environment of "
+            "its own: RLlib pins gymnasium 1.2.2)"
+        )
+    from ghc_gym.training.rllib import train_rllib
+    limit_threads()
+    conf_file = Path(args.conf_file) if args.conf_file else default_conf_file("ppo")
+    try:
+        hyper = load_hyperparams(conf_file, args.env)
+        hyper.update(parse_overrides(args.hyperparams))
+        env_kwargs = dict(hyper.get("env_kwargs") or {})
+        env_kwargs.update(parse_kwargs(args.env_kwargs))
+    except (ValueError, KeyError, FileNotFoundError) as exc:
+        raise SystemExit(f"ghc-gym train: {exc}") from exc
+    hyper["env_kwargs"] = env_kwargs
+    runners = 1 if args.num_env_runners is None else args.num_env_runners
+    per_runner = 1 if args.num_envs_per_env_runner is None else args.num_envs_per_env_runner
+    if runners < 0 or per_runner < 1:
+        raise SystemExit("ghc-gym train: --num-env-runners must be >= 0 and --num-envs-per-env-runner >= 1")
+    for seed in args.seed:
+        run_dir = train_rllib(
+            args.env,
+            hyper,
+            log_folder=args.log_folder,
+            seed=int(seed),
+            total_timesteps=args.total_timesteps,
+            num_env_runners=runners,
+            num_envs_per_env_runner=per_runner,
+            address=args.address,
+            max_episode_steps=args.max_episode_steps,
+            eval_seeds=tuple(range(1000, 1000 + args.eval_episodes)) if args.eval_freq > 0 else (),
+            verbose=args.verbose > 0,
+        )
+        print(f"wrote {run_dir}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``ghc-gym train`` from parsed arguments."""
+    if getattr(args, "backend", "sb3") == "rllib":
+        return _run_rllib(args)
+    given = [f"--{n.replace('_', '-')}" for n in RLLIB_OPTIONS if getattr(args, n, None) is not None]
+    if given:
+        raise SystemExit(f"ghc-gym train: {given} are options of --backend rllib")
     try:
         configs = [_resolve(args, seed) for seed in args.seed]
     except (ValueError, KeyError, FileNotFoundError) as exc:
