@@ -39,10 +39,20 @@ CONDITIONS = [
 ]
 
 
+def short_label(spec: str) -> str:
+    """A legend label: ``PPO (torque)`` for a run of a direct layer, ``PPO (hierarchies)`` else."""
+    if not spec.startswith("sb3:"):
+        return spec
+    parts = spec.split("/")
+    if "action_spaces" in parts:
+        return f"PPO ({parts[parts.index('action_spaces') + 1]})"
+    return "PPO (hierarchies)"
+
+
 def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
     """Return IQM and velocity violations against the mass mismatch, one line per policy."""
     policies = list(dict.fromkeys(r["policy"] for r in rows))
-    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(11, 4.8))
     for policy in policies:
         points = []
         for r in rows:
@@ -57,8 +67,8 @@ def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
         if not points:
             continue
         x = [100 * p[0] for p in points]
-        ax_r.plot(x, [p[1]["iqm"] for p in points], marker="o", label=policy)
-        ax_v.plot(x, [p[1]["velocity_violations"] for p in points], marker="o", label=policy)
+        ax_r.plot(x, [p[1]["iqm"] for p in points], marker="o", label=short_label(policy))
+        ax_v.plot(x, [p[1]["velocity_violations"] for p in points], marker="o", label=short_label(policy))
     ax_r.set_xlabel("mass and inertia mismatch m [%] (factor in [1 - m, 1 + m])")
     ax_r.set_ylabel("return, IQM over episodes [-]")
     ax_r.set_title("return under mass mismatch")
@@ -67,8 +77,9 @@ def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
     ax_v.set_title("velocity-bound violations")
     for ax in (ax_r, ax_v):
         ax.grid(alpha=0.3)
-    ax_v.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    handles, labels = ax_r.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
