@@ -210,6 +210,7 @@ def _run_rllib(args: argparse.Namespace) -> int:
             "its own: RLlib pins gymnasium 1.2.2)"
         )
     from ghc_gym.training.rllib import train_rllib
+
     limit_threads()
     conf_file = Path(args.conf_file) if args.conf_file else default_conf_file("ppo")
     try:
