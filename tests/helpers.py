@@ -93,3 +93,26 @@ def class_ids():
 def in_order(env):
     """The strict hierarchy of an env's tasks in their index order (``"1>2>3"``, ``"1>2>3>4"``)."""
     return ">".join(str(k + 1) for k in range(len(env.unwrapped.task_names)))
+
+
+def play(env, actions, seed):
+    """Reset ``env`` with ``seed`` and step ``actions``: ``([obs, obs+reward, ...], reset info)``."""
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, reward, *_ = env.step(a)
+        out.append(np.r_[obs, reward])
+    return out, info
+
+
+def record_torques(env):
+    """Record ``(time, torque)`` of every tick MuJoCo steps (wraps ``env.sim.step``); returns the list."""
+    ticks = []
+    step = env.sim.step
+
+    def record(tau):
+        ticks.append((env.sim.data.time, np.array(tau, dtype=float)))
+        step(tau)
+
+    env.sim.step = record
+    return ticks

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import ghc_gym  # noqa: F401
 from ghc_gym.envs import ActionLayer, HierarchyActions
 from ghc_gym.envs.registration import ENV_CLASSES
-from tests.helpers import class_ids, layer_kwargs
+from tests.helpers import class_ids, layer_kwargs, play
 
 #: One id per env class (the layers are parts of the class; the ids add registered arguments).
 ENV_IDS = class_ids()
@@ -49,12 +49,7 @@ def _actions(env, n, seed):
 
 
 def _run(env, actions, seed):
-    obs, _ = env.reset(seed=seed)
-    out = [obs]
-    for a in actions:
-        obs, reward, *_ = env.step(a)
-        out.append(np.r_[obs, reward])
-    return out
+    return play(env, actions, seed)[0]
 
 
 @pytest.mark.parametrize("env_id, layer", CASES)

@@ -9,6 +9,7 @@ import pytest
 
 import ghc_gym  # noqa: F401
 from ghc_gym.envs.conditions import Conditions
+from tests.helpers import play, record_torques
 
 ALL_ON = {
     "mass_mismatch": 0.3,
@@ -21,15 +22,6 @@ ALL_ON = {
 }
 
 
-def _episode(env, actions, seed):
-    obs, info = env.reset(seed=seed)
-    out = [obs]
-    for a in actions:
-        obs, reward, *_ = env.step(a)
-        out.append(np.r_[obs, reward])
-    return out, info
-
-
 def _links(env):
     model = env.sim.model
     return [int(model.jnt_bodyid[model.joint(f"joint{j + 1}").id]) for j in range(7)]
@@ -40,7 +32,7 @@ def test_zero_conditions_are_bit_identical_to_none(env_id):
     zeros = {k: 0.0 for k in ALL_ON}
     env, off = gym.make(env_id), gym.make(env_id, **zeros)
     actions = [k % env.action_space.n for k in range(12)]
-    (a, info_a), (b, info_b) = _episode(env, actions, 3), _episode(off, actions, 3)
+    (a, info_a), (b, info_b) = play(env, actions, 3), play(off, actions, 3)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
     assert "conditions" not in info_a and "conditions" not in info_b
@@ -127,13 +119,12 @@ def test_delay_applies_each_command_that_many_ticks_later():
     env = gym.make("ghc_gym/KukaObstacle-v1", action="torque", delay=0.005).unwrapped  # 1 kHz: 5 ticks
     env.reset(seed=0)
     assert env.conditions.delay_ticks == 5
-    applied = []
-    step = env.sim.step
-    env.sim.step = lambda tau: (applied.append(np.array(tau)), step(tau))
+    ticks = record_torques(env)
     first = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0, 0.0], dtype=np.float32)
     second = -first
     env.step(first)
     env.step(second)
+    applied = [tau for _, tau in ticks]
     tau_max = env.sim.limits.tau_max
     np.testing.assert_allclose(np.array(applied[:20]), np.tile(first * tau_max, (20, 1)), atol=1e-12)
     np.testing.assert_allclose(np.array(applied[20:25]), np.tile(first * tau_max, (5, 1)), atol=1e-12)
@@ -144,12 +135,11 @@ def test_a_delay_between_ticks_blends_the_two_commands_it_falls_between():
     env = gym.make("ghc_gym/KukaObstacle-v2", action="torque", transition_time=0.0, delay=0.005).unwrapped
     env.reset(seed=0)  # 250 Hz: 1.25 ticks
     assert env.conditions.delay_ticks == pytest.approx(1.25)
-    applied = []
-    step = env.sim.step
-    env.sim.step = lambda tau: (applied.append(np.array(tau)), step(tau))
+    ticks = record_torques(env)
     first = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0, 0.0], dtype=np.float32)
     env.step(first)
     env.step(-first)  # 25 ticks each: tick 25 is the first of the second command
+    applied = [tau for _, tau in ticks]
     a, b = first * env.sim.limits.tau_max, -first * env.sim.limits.tau_max
     np.testing.assert_allclose(applied[25], a, atol=1e-12)  # 1.25 ticks later: still the first
     np.testing.assert_allclose(applied[26], 0.25 * a + 0.75 * b, atol=1e-12)

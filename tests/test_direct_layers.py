@@ -9,19 +9,7 @@ import pytest
 
 import ghc_gym  # noqa: F401
 from ghc_gym.envs.direct_layers import DEFAULT_PD_FREQUENCY
-
-
-def _recording(env):
-    """Record the torque MuJoCo receives at every tick (``env.sim.step``)."""
-    ticks = []
-    step = env.sim.step
-
-    def record(tau):
-        ticks.append((env.sim.data.time, np.array(tau, dtype=float)))
-        step(tau)
-
-    env.sim.step = record
-    return ticks
+from tests.helpers import record_torques
 
 
 def test_torque_layer_scales_clips_reports_and_runs_no_qp(monkeypatch):
@@ -29,7 +17,7 @@ def test_torque_layer_scales_clips_reports_and_runs_no_qp(monkeypatch):
     env.reset(seed=0)
     monkeypatch.setattr(env.controller, "compute", lambda *a, **k: pytest.fail("the controller ran"))
     tau_max = env.sim.limits.tau_max
-    ticks = _recording(env)
+    ticks = record_torques(env)
     action = np.array([2.0, -0.25, 0.1, 0.0, 0.01, -0.01, 0.0], dtype=np.float32)  # the first is clipped
     _, _, terminated, truncated, info = env.step(action)
     assert info["action_clipped"] and not terminated and not truncated
@@ -70,7 +58,7 @@ def test_joint_target_layer_holds_moves_by_its_speed_and_applies_the_nominal_pd(
     inertia = np.diag(env.controller.model.compute(q0, np.zeros(7)).mass_matrix)
     np.testing.assert_allclose(layer.kp, DEFAULT_PD_FREQUENCY**2 * inertia)
     np.testing.assert_allclose(layer.kd, 2 * DEFAULT_PD_FREQUENCY * inertia)
-    ticks = _recording(env)
+    ticks = record_torques(env)
     calls = []
     torque = layer.torque
 
@@ -156,8 +144,8 @@ def test_task_target_layer_moves_the_controllers_target_only_during_the_tick():
     "options, error, match",
     [
         ({"task": "nope"}, ValueError, "task"),
-        ({"hierarchy": "1>2"}, ValueError, "hierarchy"),
-        ({"hierarchy": "1>2"}, ValueError, "hierarchy"),
+        ({"hierarchy": "1>2"}, ValueError, "hierarchy"),  # deletes posture
+        ({"hierarchy": "1>4>2"}, ValueError, "hierarchy"),  # no task 4
         ({"max_offset": -0.1}, ValueError, "max_offset"),
         ({"bogus": 1}, TypeError, "bogus"),
     ],

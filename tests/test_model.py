@@ -138,3 +138,13 @@ def test_lwr_kinematics_facts():
     z = [d.xanchor[m.joint(f"joint{k}").id][2] for k in (2, 4, 6)]
     np.testing.assert_allclose(z, [0.3105, 0.7105, 1.1005], atol=1e-12)
     np.testing.assert_allclose(d.site("flange").xpos, [0, 0, 1.1005 + 0.078], atol=1e-12)
+
+
+def test_bias_alone_equals_the_full_computations_bias():
+    model = get_robot("kuka_lwr4").robot_model("real")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1.0, 1.0, 7)
+        np.testing.assert_allclose(model.bias(q, v), model.compute(q, v).bias, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="shape"):
+        model.bias(np.zeros(6), np.zeros(7))

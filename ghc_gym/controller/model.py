@@ -169,6 +169,14 @@ class RobotModel:
         """``(3,)`` gravity vector of the model [m/s^2]."""
         return np.array(self.model.gravity.linear)
 
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``(n,)`` h(q, v), Coriolis, centrifugal and gravity torques [N m] (no kinematics; a copy)."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (self.nq,) or v.shape != (self.nv,):
+            raise ValueError(f"q and v must have shape ({self.nq},); got {q.shape} and {v.shape}")
+        return np.array(pin.nonLinearEffects(self.model, self.data, q, v))
+
     def compute(self, q: np.ndarray, v: np.ndarray) -> RobotState:
         """Compute M(q), h(q, v) and the tracked frames' kinematics.
 

@@ -486,7 +486,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         time = sim.data.time
         q, v = self.conditions.measure(time, sim.q, sim.v)
         if alpha is None:  # a layer that commands torques itself: checked, never NaN into MuJoCo
-            bias = self.controller.model.compute(q, v).bias  # the nominal model, as the controller's
+            bias = self.controller.model.bias(q, v)  # the nominal model's, as the controller's
             tau = np.asarray(layer.torque(time, q, v, bias), dtype=float)
             if tau.shape != (sim.n,) or not np.all(np.isfinite(tau)):
                 raise ValueError(
@@ -495,9 +495,10 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             return tau, ""
         moved = []
         if layer.moves_targets:  # the layer's offsets hold for this tick only
-            moved = [(self.tasks[k], self.tasks[k].target) for k in layer.task_offsets(time)]
-            for (task, target), offset in zip(moved, layer.task_offsets(time).values(), strict=True):
-                task.target = target + offset
+            for k, offset in layer.task_offsets(time).items():
+                task = self.tasks[k]
+                moved.append((task, task.target))
+                task.target = task.target + offset
         try:
             return controlled_torque(
                 self.controller, self.failures, q, v, alpha, self._contact(), record, self.strict

@@ -108,7 +108,8 @@ def ppo_config(
     unmapped += [f"policy_kwargs.{k}" for k in sorted(kwargs)]
     normalize = hp.get("normalize", False)
     norm_obs = bool(normalize.get("norm_obs", True)) if isinstance(normalize, dict) else bool(normalize)
-    if isinstance(normalize, dict) and normalize.get("norm_reward") or normalize is True:
+    norm_reward = bool(normalize.get("norm_reward", True)) if isinstance(normalize, dict) else bool(normalize)
+    if norm_reward:  # RLlib's PPO has no reward normalisation
         unmapped.append("normalize.norm_reward")
     n_envs = int(hp.get("n_envs", 1))
     env_config = {
