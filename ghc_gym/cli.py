@@ -202,6 +202,26 @@ def build_parser() -> argparse.ArgumentParser:
     curves.add_argument("--log-folder", default="logs", help="the runs' folder (default: %(default)s)")
     curves.add_argument("--out", default=None, help="output folder (default: the log folder)")
     curves.set_defaults(func=_curves)
+    sweep = sub.add_parser(
+        "sweep",
+        help="run the training runs of a results table (envs x algorithms x seeds) as Ray Tune trials",
+        description="Run the training runs listed in a sweep file as Ray Tune trials, on this machine or a "
+        "Ray cluster; finished trials are not rerun. The file's format: ghc_gym.training.sweep.",
+    )
+    sweep.add_argument("file", help="the sweep file (YAML)")
+    sweep.add_argument("--address", default=None, help="a running Ray cluster (default: start a local one)")
+    sweep.add_argument("--max-trials", type=int, default=None, help="run at most this many unfinished trials")
+    sweep.add_argument(
+        "--max-concurrent", type=int, default=None, help="trials at once (default: as the CPUs allow)"
+    )
+    sweep.add_argument(
+        "--num-cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)"
+    )
+    sweep.add_argument("--list", action="store_true", help="list the trials and their state; run nothing")
+    sweep.add_argument(
+        "-v", "--verbose", type=int, default=1, help="0 silent, 1 status (default), 2 per trial"
+    )
+    sweep.set_defaults(func=_sweep)
     return parser
 
 
@@ -222,6 +242,42 @@ def _curves(args: argparse.Namespace) -> int:
 
     for path in plot_learning_curves(args.log_folder, args.out):
         print(f"wrote {path}")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from ghc_gym.training.sweep import load_sweep, run_sweep, trial_status
+
+    for name in ("max_trials", "max_concurrent", "num_cpus"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
+    if args.address is not None and args.num_cpus is not None:
+        raise ValueError("--num-cpus sizes a local Ray instance; a cluster joined with --address has its own")
+    sweep = load_sweep(args.file)
+    if args.list:
+        for trial in sweep.trials:
+            record = trial_status(sweep, trial)
+            state = f"finished in {record['wall_time_s']:.0f} s" if record else "to run"
+            print(f"{trial.name}  cpus={trial.cpus}  {state}")
+        return 0
+    if importlib.util.find_spec("ray") is None or importlib.util.find_spec("ray.tune") is None:
+        raise SystemExit("ghc-gym sweep: needs Ray Tune: pip install -e '.[tune]'")
+    failed = run_sweep(
+        sweep,
+        address=args.address,
+        max_trials=args.max_trials,
+        max_concurrent=args.max_concurrent,
+        num_cpus=args.num_cpus,
+        verbose=args.verbose,
+    )
+    if failed:
+        print(
+            f"ghc-gym sweep: {len(failed)} trials failed: {', '.join(failed)} (see their train.log)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import class_ids, layer_kwargs, play
 
 import ghc_gym  # noqa: F401
 from ghc_gym.envs import ActionLayer, HierarchyActions
 from ghc_gym.envs.registration import ENV_CLASSES
-from tests.helpers import class_ids, layer_kwargs, play
 
 #: One id per env class (the layers are parts of the class; the ids add registered arguments).
 ENV_IDS = class_ids()

@@ -6,10 +6,10 @@ import gymnasium as gym
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import play, record_torques
 
 import ghc_gym  # noqa: F401
 from ghc_gym.envs.conditions import Conditions
-from tests.helpers import play, record_torques
 
 ALL_ON = {
     "mass_mismatch": 0.3,

@@ -6,10 +6,10 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import record_torques
 
 import ghc_gym  # noqa: F401
 from ghc_gym.envs.direct_layers import DEFAULT_PD_FREQUENCY
-from tests.helpers import record_torques
 
 
 def test_torque_layer_scales_clips_reports_and_runs_no_qp(monkeypatch):

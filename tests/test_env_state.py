@@ -5,12 +5,12 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import in_order, layer_kwargs
 
 import ghc_gym  # noqa: F401 - registers the envs
 from ghc_gym.controller import QPSolveError
 from ghc_gym.envs import HierarchyActions
 from ghc_gym.envs.registration import ENV_SPECS
-from tests.helpers import in_order, layer_kwargs
 
 ENV_IDS = sorted(ENV_SPECS)
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import in_order, layer_kwargs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,7 +16,6 @@ from ghc_gym.controller import QPSolveError, parse_hierarchy, transition_alpha
 from ghc_gym.envs import HierarchyActions
 from ghc_gym.envs.actions import PriorityParametrization
 from ghc_gym.envs.registration import ENV_CLASSES, ENV_SPECS
-from tests.helpers import in_order, layer_kwargs
 
 ENV_IDS = sorted(ENV_SPECS)
 

@@ -296,12 +296,13 @@ def test_every_check_of_the_quick_run_passes(quick):
 
 
 # ---------------------------------------------------------------------------------------- CLI and helpers
-def test_cli_help_lists_the_experiments():
+def test_cli_help_lists_the_experiments(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "ghc_gym.cli", "reproduce", "--help"],
         capture_output=True,
         text=True,
         check=True,
+        cwd=tmp_path,  # the installed package, not the checkout's sources
     ).stdout
     for name in EXPERIMENTS:
         assert name in out

@@ -93,6 +93,7 @@ def test_ppo_on_a_two_node_cluster_restores_in_a_fresh_process(cluster, tmp_path
         check=True,
         env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
         capture_output=True,
+        cwd=tmp_path,  # the installed package, not the checkout's sources
     )
     evaluated = json.loads((out / "results.json").read_text())
     (returns,) = evaluated["episode_returns"].values()
