@@ -1,5 +1,6 @@
 """``ghc-gym sweep``: the sweep file, one trial run in this process, and a Ray Tune sweep of two tiny
-trials that is stopped after the first and resumed without rerunning it."""
+trials that is stopped after the first on a local Ray instance and resumed on a two-node cluster
+(joined through ``--address``) without rerunning it."""
 
 from __future__ import annotations
 
@@ -162,17 +163,21 @@ def test_a_failing_trial_raises_naming_its_log(in_tmp: Path) -> None:
 
 def _sweep(path: Path, *args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    cmd = [sys.executable, "-m", "ghc_gym.cli", "sweep", str(path), "--num-cpus", "2", "-v", "0", *args]
+    cmd = [sys.executable, "-m", "ghc_gym.cli", "sweep", str(path), "-v", "0", *args]
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=path.parent, timeout=900)
 
 
-def test_a_sweep_stopped_after_its_first_trial_resumes_without_rerunning_it(in_tmp: Path) -> None:
+def test_a_sweep_stopped_after_its_first_trial_resumes_without_rerunning_it(
+    in_tmp: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     pytest.importorskip("ray.tune", reason="ghc-gym sweep needs Ray Tune: pip install -e '.[tune]'")
+    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
     tmp_path = in_tmp
     path = _write(
         tmp_path, {"log_folder": "logs", "collect": "results", "eval_freq": 0, "runs": [TINY_CMAES, TINY_PPO]}
     )
-    first = _sweep(path, "--max-trials", "1")
+    # first on a local Ray instance, stopped after one trial
+    first = _sweep(path, "--max-trials", "1", "--num-cpus", "2")
     assert first.returncode == 0, first.stderr[-2000:]
     assert "0 of 2 trials finished; running 1" in first.stdout
     sweep = load_sweep(path)
@@ -181,7 +186,16 @@ def test_a_sweep_stopped_after_its_first_trial_resumes_without_rerunning_it(in_t
     assert record is not None and trial_status(sweep, pending) is None
     stamp = (sweep.trial_dir(done) / TRIAL_FILE).stat().st_mtime_ns
 
-    second = _sweep(path)
+    # then resumed on a two-node cluster joined through --address
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        second = _sweep(path, "--address", cluster.address)
+    finally:
+        cluster.shutdown()
     assert second.returncode == 0, second.stderr[-2000:]
     assert "1 of 2 trials finished; running 1" in second.stdout
     assert trial_status(sweep, done) == record  # not rerun: the same record, the same file
