@@ -1,5 +1,6 @@
 import functools
 import os
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; OSMesa also works (see README)
 
@@ -10,6 +11,13 @@ from hypothesis import settings  # noqa: E402
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.register_profile("dev", max_examples=30, deadline=None)
 settings.load_profile("ci")
+
+
+def pytest_report_header(config):
+    """Which ghc_gym the tests import: the installed wheel, or the sources of an editable install."""
+    import ghc_gym
+
+    return f"ghc_gym {ghc_gym.__version__} from {Path(ghc_gym.__file__).parent}"
 
 
 @pytest.fixture
