@@ -9,6 +9,7 @@ resolved per control tick.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -127,7 +128,7 @@ class SchedulePolicy:
         ValueError: the env is not in ``"alpha"`` mode or has another number of tasks.
     """
 
-    def __init__(self, schedule: Schedule, env) -> None:
+    def __init__(self, schedule: Schedule, env: Any) -> None:
         base = env.unwrapped
         if getattr(base, "action_mode", None) != "alpha":
             raise ValueError("SchedulePolicy needs an env with action_mode='alpha'")
@@ -149,7 +150,13 @@ class SchedulePolicy:
         except ValueError:  # a blend the parametrization cannot represent: the phase's target
             return self._actions[self.schedule.phase_index(t + self.dt)].copy()
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Return ``(action, state)`` like a stable-baselines3 model.
 
         Args:

@@ -235,11 +235,13 @@ def test_rgb_array_rendering(env_id):
 
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+ENVS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "envs" / "index.md"
 
 
-def test_readme_env_table_matches_registry():
+@pytest.mark.parametrize("path", [README, ENVS_PAGE], ids=["README", "docs/envs/index.md"])
+def test_env_table_matches_registry(path):
     rows = {}
-    for line in README.read_text().splitlines():
+    for line in path.read_text().splitlines():
         m = re.match(r"\|\s*`(ghc_gym/\w+-v\d+)`\s*\|(.*)\|\s*$", line)
         if m:
             rows[m.group(1)] = [c.strip() for c in m.group(2).split("|")]
@@ -293,14 +295,14 @@ def test_unknown_reset_options_are_errors(env_id):
     np.testing.assert_array_equal(info["alpha"], parse_hierarchy(order, n))
 
 
-def test_readme_common_arguments_table_matches_signature():
+def test_docs_common_arguments_table_matches_signature():
     import inspect
 
     from ghc_gym.envs.base import GHCEnv
 
     params = inspect.signature(GHCEnv.__init__).parameters
     seen = 0
-    for line in README.read_text().splitlines():
+    for line in ENVS_PAGE.read_text().splitlines():
         m = re.match(r"\|\s*`(\w+)`\s*\|\s*([^|]+?)\s*\|", line)
         if not m or m.group(1) not in params:
             continue

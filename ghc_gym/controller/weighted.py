@@ -10,6 +10,7 @@ point of the comparison.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class WeightedQPController(Controller):
 
     name = "weighted"
 
-    def __init__(self, *args, weight_ratio: float = 100.0, **kwargs) -> None:
+    def __init__(self, *args: Any, weight_ratio: float = 100.0, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if not weight_ratio > 1.0:
             raise ValueError(f"weight_ratio must exceed 1, got {weight_ratio!r}")

@@ -83,10 +83,14 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             ``"priority_rates"``, ``"hierarchies"``, the direct ``"torque"``, ``"joint_target"``,
             ``"task_target"``, or an ``ActionLayer`` subclass; ``action_mode`` is the ``-v1``
             name (``"alpha"``, ``"alpha_rate"``).
-        parametrization, transition_time, max_rate, hierarchies, dwell_time: the layer's options
-            of those names (None: the layer's default; each layer documents its own), e.g.
-            ``transition_time`` [s] of eq. 15; ``hierarchies`` defaults to the env's
-            :attr:`hierarchy_choices`.
+        parametrization: priority and rate layers' parametrization (None: the layer's default,
+            ``"pairwise"``; each layer documents its options).
+        transition_time: duration [s] of the eq. 15 transition to each new command (None: the
+            layer's default).
+        max_rate: rate layer: the rate [1/s] of an action of +-1 (None: its default).
+        hierarchies: hierarchy layer: the hierarchies it chooses among (None: the env's
+            :attr:`hierarchy_choices`).
+        dwell_time: hierarchy layer: the least time [s] between two switches (None: 0, off).
         action_options: further options of the layer (e.g. the joint PD's ``kp`` and ``kd``).
         allow_deletion: whether the action can delete (deactivate) the deletable tasks.
         controller_options: extra keyword arguments of the controller (e.g. ``regularization``).
@@ -101,9 +105,14 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
-        mass_mismatch, joint_damping, joint_friction, tip_mass, q_noise, v_noise, delay: model
-            mismatch, sensor noise and actuation delay (default 0: off), see
-            :mod:`~ghc_gym.envs.conditions`.
+        mass_mismatch: each link's mass and inertia in MuJoCo scaled by a factor from
+            ``U[1 - m, 1 + m]`` per episode (default 0: off; :mod:`~ghc_gym.envs.conditions`).
+        joint_damping: viscous damping [N m s/rad] added to every joint in MuJoCo.
+        joint_friction: dry friction [N m] added to every joint in MuJoCo.
+        tip_mass: a point mass [kg] at the tool tip in MuJoCo.
+        q_noise: standard deviation [rad] of the noise on the measured joint positions.
+        v_noise: standard deviation [rad/s] of the noise on the measured joint velocities.
+        delay: time [s] between the controller's command and the torque applied.
 
     **Checks.** Every argument and reset option is checked (:mod:`ghc_gym.envs.validation`): a
     value of the wrong kind raises ``TypeError``, a value out of range ``ValueError``, each naming

@@ -66,7 +66,9 @@ def make_env(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | N
     return gym.make(env_id, **kwargs)
 
 
-def run_episode(env: gym.Env, policy: Any, seed: int, record: bool = False, frames: list | None = None):
+def run_episode(
+    env: gym.Env, policy: Any, seed: int, record: bool = False, frames: list | None = None
+) -> tuple[dict[str, float], dict[str, np.ndarray] | None]:
     """One episode of ``policy`` from ``env.reset(seed=seed)``.
 
     Args:

@@ -66,7 +66,7 @@ class FixedPolicy:
             value per task pair, then optionally the activations, 1 when left out).
     """
 
-    def __init__(self, env: gym.Env, hierarchy: str | np.ndarray | None = None, params=None) -> None:
+    def __init__(self, env: gym.Env, hierarchy: str | np.ndarray | None = None, params: Any = None) -> None:
         base = env.unwrapped
         if (hierarchy is None) == (params is None):
             raise ValueError("give exactly one of hierarchy and params")
@@ -87,7 +87,13 @@ class FixedPolicy:
                 raise ValueError(f"expected {n_pairs} or {size} values in [0, 1], got {params!r}")
             self.action = (2.0 * p - 1.0).astype(np.float32)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Return ``(action, state)`` (one action per observation of a batch)."""
         obs, single = _batched(observation)
         actions = np.repeat(self.action[None], len(obs), axis=0)
@@ -127,7 +133,13 @@ class ScriptedPolicy:
             self._cache[h] = np.asarray(self.base.encode_action(h))
         return self._cache[h]
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Return ``(action, state)``; the observation must be unnormalized."""
         obs, single = _batched(observation)
         actions = np.stack([self._action(row) for row in obs])
@@ -150,7 +162,13 @@ class RandomPolicy:
         """Reseed (the evaluation does so at every episode start with the episode's seed)."""
         self.rng = np.random.default_rng(seed)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Return ``(action, state)``."""
         obs, single = _batched(observation)
         if isinstance(self.action_space, gym.spaces.Discrete):
@@ -209,7 +227,13 @@ class SB3Policy:
             )
         return env
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         """Return ``(action, state)`` for unnormalized observations."""
         obs, single = _batched(observation)
         if self.obs_rms is not None:

@@ -1,5 +1,6 @@
-"""The README's "Adding a task" and "Adding an action layer" examples run as printed and do what
-they say: the task on both engines with equal torques, the layer through a few steps."""
+"""The documentation's "Adding a task" and "Adding an action layer" examples
+(``docs/controller/extending.md``) run as printed and do what they say: the task on both engines
+with equal torques, the layer through a few steps."""
 
 import re
 from pathlib import Path
@@ -8,19 +9,19 @@ import numpy as np
 
 import ghc_gym  # noqa: F401
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "controller" / "extending.md"
 
 
 def section_code(heading: str) -> str:
     """The first ```python block after ``heading``."""
-    text = README.read_text()
+    text = PAGE.read_text()
     start = text.index(heading)
     return re.search(r"```python\n(.*?)```", text[start:], re.S).group(1)
 
 
 def test_the_task_example_runs_on_both_engines():
     scope: dict = {}
-    exec(section_code("### Adding a task"), scope)
+    exec(section_code("## Adding a task"), scope)
     from ghc_gym.controller import PostureTask, make_controller, parse_hierarchy
     from ghc_gym.robots import get_robot
 
@@ -40,7 +41,7 @@ def test_the_task_example_runs_on_both_engines():
 
 def test_the_action_layer_example_runs():
     scope: dict = {}
-    exec(section_code("### Adding an action layer"), scope)
+    exec(section_code("## Adding an action layer"), scope)
     env = scope["env"]
     env.reset(seed=0)
     for action in (0, 1, 1):
