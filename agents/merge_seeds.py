@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", required=True)
     parser.add_argument("--stored", required=True, help="the earlier results.json")
     parser.add_argument("--stored-spec", required=True, help="the learned policy's spec in it")
-    parser.add_argument("--stored-seeds", type=int, nargs="+", required=True, help="its training seeds, in order")
+    parser.add_argument("--stored-seeds", type=int, nargs="+", required=True, help="its training seeds")
     parser.add_argument("--new", required=True, help="the new results.json")
     parser.add_argument("--new-spec", required=True)
     parser.add_argument("--new-seeds", type=int, nargs="+", required=True)
@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"# `{args.env}`: the learned row over training seeds {sorted({*old_rows, *new_rows})}", ""]
     for seed in sorted(set(old_rows) & set(new_rows)):
         same = np.array_equal(old_rows[seed], new_rows[seed])
-        lines.append(f"Seed {seed} is in both evaluations; its returns are {'identical' if same else 'DIFFERENT'}.")
+        verdict = "identical" if same else "DIFFERENT"
+        lines.append(f"Seed {seed} is in both evaluations; its returns are {verdict}.")
         if not same:
             print("\n".join(lines), file=sys.stderr)
             return 1
@@ -55,13 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     learned = summarize(scores)
     rows = {r["policy"]: r for r in stored["results"]}
     fixed = {s: float(np.mean(stored["episode_returns"][s])) for s in rows if s.startswith("fixed:")}
-    baseline = {s: summarize(np.array(stored["episode_returns"][s])) for s in rows if not s.startswith("sb3:")}
+    returns = stored["episode_returns"]
+    baseline = {s: summarize(np.array(returns[s])) for s in rows if not s.startswith("sb3:")}
     best_fixed = max(fixed, key=lambda s: baseline[s].iqm)
     rule = next(s for s in rows if s.startswith("scripted"))
     lines += [
         "",
-        f"Held-out seeds {new['seeds'][0]}-{new['seeds'][-1]}; seeds {sorted(old_rows.keys() - new_rows.keys())} "
-        f"from `{args.stored}`, the others from `{args.new}`.",
+        f"Held-out seeds {new['seeds'][0]}-{new['seeds'][-1]}; training seeds "
+        f"{sorted(old_rows.keys() - new_rows.keys())} from `{args.stored}`, the others from `{args.new}`.",
         "",
         "| policy | training seeds | IQM | 95 % interval | mean return per seed |",
         "|---|---|---|---|---|",
