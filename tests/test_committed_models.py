@@ -24,8 +24,21 @@ MODELS = {
         0,
     ),
     **{
+        f"ppo/ghc_gym-KukaObstacle-v2_{n}": (
+            "KukaObstacle-v2/seeds_2-4",
+            "sb3:agents/results/v2/runs/ppo/ghc_gym-KukaObstacle-v2_[345]",
+            index,
+        )
+        for n, index in ((4, 1), (5, 2))
+    },
+    **{
         f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
-        for env in ("KukaPrioritySwitch-v2", "KukaForce-v2", "KukaLemniscate-v2")
+        for env in (
+            "KukaPrioritySwitch-v2",
+            "KukaForce-v2",
+            "KukaLemniscate-v2",
+            "KukaPrioritySwitchRandom-v1",
+        )
     },
 }
 
