@@ -1,7 +1,8 @@
-"""Grid search for the best constant non-strict priority of a three-task env, on selection seeds.
+"""Grid search for the best constant non-strict priority of an env, on selection seeds.
 
-Every pairwise value ``alpha_12, alpha_13, alpha_23`` runs over ``--grid`` (default 0, 0.25, 0.5,
-0.75, 1: 125 priority matrices, the strict orders and their blends among them). Each is played on
+Every pairwise value ``alpha_ij`` (``i < j``: 3 for three tasks, 6 for four) runs over ``--grid``
+(default 0, 0.25, 0.5, 0.75, 1: 125 priority matrices for three tasks, the strict orders and their
+blends among them; ``--grid 0,0.5,1`` gives 729 for four). Each is played on
 ``--episodes`` episodes from ``--seed`` (default 500: seeds that the held-out evaluation, 1000 on,
 never uses). The table of all of them is written under ``--out`` by ``ghc-gym evaluate``; the best
 spec is printed last, for the held-out table.
@@ -9,6 +10,8 @@ spec is printed last, for the held-out table.
 Example::
 
     python agents/search_alpha.py --env ghc_gym/KukaObstacle-v1 --out alpha_search
+    python agents/search_alpha.py --env ghc_gym/KukaCrossing-v1 --env-kwargs "{action: priorities}" \
+        --grid 0,0.5,1 --episodes 5 --out alpha_crossing
 """
 
 import argparse
@@ -25,7 +28,7 @@ from ghc_gym.training.evaluate import evaluate
 def main(argv: list[str] | None = None) -> int:
     """Run the search; the exit status is 0."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--env", required=True, help="a three-task ghc_gym env id")
+    parser.add_argument("--env", required=True, help="a ghc_gym env id")
     parser.add_argument("--env-kwargs", default=None, help="env keyword arguments (YAML/JSON)")
     parser.add_argument("--max-episode-steps", type=int, default=None, help="shorter episodes")
     parser.add_argument("--grid", default="0,0.25,0.5,0.75,1", help="values of each pairwise alpha")
@@ -40,11 +43,19 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--grid must be comma-separated numbers, got {args.grid!r}") from None
     if not values or any(not 0.0 <= v <= 1.0 for v in values):
         raise SystemExit(f"--grid values must lie in [0, 1], got {args.grid!r}")
-    specs = [f"alpha:{a:g},{b:g},{c:g}" for a, b, c in itertools.product(values, repeat=3)]
+    from ghc_gym.training.evaluate import make_env
+
+    kwargs = parse_kwargs(args.env_kwargs)
+    probe = make_env(args.env, kwargs, None)
+    n = len(probe.unwrapped.task_names)
+    probe.close()
+    pairs = n * (n - 1) // 2
+    grid = itertools.product(values, repeat=pairs)
+    specs = ["alpha:" + ",".join(f"{v:g}" for v in combo) for combo in grid]
     rows = evaluate(
         specs,
         args.env,
-        parse_kwargs(args.env_kwargs),
+        kwargs,
         episodes=args.episodes,
         seed=args.seed,
         max_episode_steps=args.max_episode_steps,
