@@ -7,12 +7,11 @@ pole is at -1.63 1/s, so 8 s after a start 0.34 m away the PD error alone is ~1e
 
 import numpy as np
 import pytest
+from helpers import elbow_target, three_tasks
 
 from ghc_gym.controller import make_controller, parse_hierarchy
 from ghc_gym.envs import Simulation
 from ghc_gym.robots import get_robot
-
-from .helpers import elbow_target, three_tasks
 
 SPEC = get_robot("kuka_lwr4")
 

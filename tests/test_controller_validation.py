@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import SPEC, three_tasks
 
 from ghc_gym.controller import make_controller, parse_hierarchy
-
-from .helpers import SPEC, three_tasks
 
 
 def ghc(**kwargs):

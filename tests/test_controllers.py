@@ -4,6 +4,15 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers import (
+    SPEC,
+    controller,
+    limits_feasible,
+    random_state,
+    randomize_targets,
+    three_tasks,
+    well_conditioned,
+)
 
 from ghc_gym.controller import (
     CONTROLLERS,
@@ -15,16 +24,6 @@ from ghc_gym.controller import (
     task_weights,
 )
 from ghc_gym.robots import get_robot
-
-from .helpers import (
-    SPEC,
-    controller,
-    limits_feasible,
-    random_state,
-    randomize_targets,
-    three_tasks,
-    well_conditioned,
-)
 
 ORDERS = [list(p) for p in itertools.permutations(range(3))]  # 0-based, highest first
 

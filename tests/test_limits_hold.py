@@ -9,11 +9,10 @@ count of such ticks is asserted too, so the check is not vacuous.
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import limits_feasible
 
 import ghc_gym  # noqa: F401 - registers the envs
 from ghc_gym.controller import next_velocity_bounds
-
-from .helpers import limits_feasible
 
 FAR = 1000.0  # [m]
 

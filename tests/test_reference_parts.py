@@ -10,6 +10,7 @@ import pickle
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import SPEC, controller, three_tasks
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -23,8 +24,6 @@ from ghc_gym.controller import (
 )
 from ghc_gym.controller.limits import VelocityBounds
 from ghc_gym.robots import ROBOTS, get_robot
-
-from .helpers import SPEC, controller, three_tasks
 
 seeds = st.integers(0, 2**32 - 1)
 
