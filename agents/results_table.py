@@ -1,12 +1,14 @@
 """The results tables of the learning set-ups, from the evaluations in ``agents/results/v2/``.
 
 For every ``<EnvName>/results.json`` written by ``agents/scripts/evaluate.sh`` (held-out seeds
-1000-1009): one row per policy with its IQM and 95 % stratified-bootstrap interval, mean return,
+1000-1009), and the env's best constant non-strict priority where ``grid/<EnvName>/held_out/``
+holds its held-out evaluation: one row per policy with its IQM and 95 % stratified-bootstrap
+interval, mean return,
 joint jerk and torque variation per episode (over every control tick), then the verdicts of the
 statistics protocol (``ghc_gym.training.statistics``): does each learned policy beat the best
-fixed order and the tuned rule, is it within 5 % of them, the probability of improvement over
-each (paired per episode), and its jerk against the rule's. Writes ``agents/results/v2/tables.md``
-and prints it.
+fixed order, the tuned rule and the best non-strict priority, is it within 5 % of them, the
+probability of improvement over each (paired per episode), and its jerk against the rule's.
+Writes ``agents/results/v2/tables.md`` and prints it.
 
 Example::
 
@@ -25,11 +27,34 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}" if abs(x) < 1e4 else f"{x:.3e}"
 
 
+def _non_strict(path: Path, table: dict) -> dict | None:
+    """The held-out evaluation of the env's best constant non-strict priority, if there is one.
+
+    ``grid/<EnvName>/held_out/results.json`` (``agents/search_alpha.py``'s best, played through the
+    continuous priority layer on the same held-out seeds).
+    """
+    held_out = path.parent.parent / "grid" / path.parent.name / "held_out" / "results.json"
+    if not held_out.is_file():
+        return None
+    other = json.loads(held_out.read_text())
+    if other["seeds"] != table["seeds"]:
+        raise SystemExit(f"{held_out} holds other episodes than {path}")
+    return other
+
+
 def env_table(path: Path) -> str:
     """The Markdown section of one env's evaluation."""
     table = json.loads(path.read_text())
     rows = {r["policy"]: r for r in table["results"]}
-    scores = {spec: score_matrix(table["episode_returns"][spec]) for spec in rows}
+    returns = dict(table["episode_returns"])
+    grid = _non_strict(path, table)
+    non_strict = None
+    if grid is not None:
+        (row,) = grid["results"]
+        non_strict = row["policy"]
+        rows[non_strict] = {**row, "setup": f"env kwargs {grid['env_kwargs']}"}
+        returns[non_strict] = grid["episode_returns"][non_strict]
+    scores = {spec: score_matrix(returns[spec]) for spec in rows}
     summaries = {spec: summarize(s) for spec, s in scores.items()}
     learned = [s for s in rows if s.startswith(("sb3:", "cmaes:"))]
     fixed = [s for s in rows if s.startswith("fixed:")]
@@ -47,7 +72,13 @@ def env_table(path: Path) -> str:
     for spec in order:
         r, s = rows[spec], summaries[spec]
         interval = f"[{_fmt(s.low)}, {_fmt(s.high)}]" if s.low is not None else ""
-        mark = " (best fixed)" if spec == best_fixed else ""
+        mark = (
+            " (best fixed)"
+            if spec == best_fixed
+            else " (best constant non-strict)"
+            if spec == non_strict
+            else ""
+        )
         lines.append(
             f"| `{spec}`{mark} | {s.seeds} | {_fmt(s.iqm)} | {interval} | {_fmt(r['return'])} | "
             f"{_fmt(r['jerk'])} | {_fmt(r.get('torque_variation', float('nan')))} | {r.get('setup', '')} |"
@@ -56,7 +87,8 @@ def env_table(path: Path) -> str:
     for spec in learned:
         s = summaries[spec]
         verdicts = []
-        for name, other in (("best fixed order", best_fixed), ("tuned rule", rule)):
+        others = (("best fixed order", best_fixed), ("tuned rule", rule), ("best non-strict", non_strict))
+        for name, other in others:
             if other is None:
                 continue
             o = summaries[other].iqm
