@@ -227,3 +227,31 @@ def test_the_shipped_sweep_file_lists_the_results_tables_runs(monkeypatch: pytes
     # PPO 5 seeds on the six learning set-ups, SAC 3 on obstacle and crossing, CMA-ES one each
     assert counts == {"ppo": 30, "sac": 6, "cmaes": 6}
     assert sweep.collect == root / "agents" / "logs" / "v2"
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--max-trials", "0"], "--max-trials must be positive"),
+        (["--max-concurrent", "-1"], "--max-concurrent must be positive"),
+        (["--address", "auto", "--num-cpus", "2"], "--num-cpus sizes a local Ray instance"),
+    ],
+)
+def test_sweep_options_misused_are_one_line_errors(
+    in_tmp: Path, capsys: pytest.CaptureFixture, args: list[str], words: str
+) -> None:
+    from ghc_gym.cli import main
+
+    path = _write(in_tmp, {"log_folder": "logs", "runs": [TINY_CMAES]})
+    assert main(["sweep", str(path), *args]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+
+
+def test_sweep_list_says_which_trials_are_to_run(in_tmp: Path, capsys: pytest.CaptureFixture) -> None:
+    from ghc_gym.cli import main
+
+    path = _write(in_tmp, {"log_folder": "logs", "runs": [{**TINY_CMAES, "seeds": [0, 1]}]})
+    assert main(["sweep", str(path), "--list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out == [f"cmaes_ghc_gym-KukaObstacle-v2_s{s}  cpus=1  to run" for s in (0, 1)]
