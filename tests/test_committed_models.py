@@ -31,11 +31,10 @@ MODELS = {
         )
         for n, index in ((4, 1), (5, 2))
     },
-    "ppo/ghc_gym-KukaPrioritySwitch-v2_2": (
-        "KukaPrioritySwitch-v2",
-        "sb3:agents/logs/v2/ppo/ghc_gym-KukaPrioritySwitch-v2_*",
-        1,
-    ),
+    **{
+        f"ppo/ghc_gym-{env}_2": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 1)
+        for env in ("KukaPrioritySwitch-v2", "KukaLemniscate-v2")
+    },
     **{
         f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
         for env in (
