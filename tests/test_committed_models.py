@@ -32,8 +32,9 @@ MODELS = {
         for n, index in ((4, 1), (5, 2))
     },
     **{
-        f"ppo/ghc_gym-{env}_2": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 1)
+        f"ppo/ghc_gym-{env}_{n}": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", n - 1)
         for env in ("KukaPrioritySwitch-v2", "KukaLemniscate-v2")
+        for n in (2, 3)
     },
     **{
         f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
