@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.controller.priorities import parse_hierarchy, transition_alpha, validate_alpha
 
 __all__ = ["PAPER_SCHEDULE", "Schedule", "SchedulePolicy"]
@@ -104,7 +105,7 @@ class Schedule:
         return f"Schedule([{body}], transition_time={self.transition_time:g})"
 
 
-class SchedulePolicy:
+class SchedulePolicy(BatchPolicy):
     """Play a :class:`Schedule` in an env, with the ``predict`` interface of stable-baselines3.
 
     The policy reads the time from the observation's last entry (the time since the reset, in
@@ -150,23 +151,6 @@ class SchedulePolicy:
         except ValueError:  # a blend the parametrization cannot represent: the phase's target
             return self._actions[self.schedule.phase_index(t + self.dt)].copy()
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)`` like a stable-baselines3 model.
-
-        Args:
-            observation: one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``; only its
-                last entry (the time since the reset [s]) is read.
-            state: returned unchanged.
-            episode_start: unused (the time is observed).
-            deterministic: unused (the policy is deterministic).
-        """
-        obs = np.asarray(observation, dtype=float)
-        if obs.ndim == 1:
-            return self.action_at(float(obs[-1])), state
-        return np.stack([self.action_at(float(t)) for t in obs[:, -1]]), state
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """The schedule's action at each observation's time (its last entry, [s])."""
+        return np.stack([self.action_at(float(t)) for t in observations[:, -1]])

@@ -25,6 +25,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.machine import limit_threads
 
 __all__ = ["CMAESSettings", "PriorityProfile", "ProfilePolicy", "run_cmaes"]
@@ -107,7 +108,7 @@ class PriorityProfile:
         return cls(np.array(data["weights"]), float(data["duration"]), list(data.get("labels", [])))
 
 
-class ProfilePolicy:
+class ProfilePolicy(BatchPolicy):
     """Replay a :class:`PriorityProfile`; the time is the observation's last entry.
 
     Args:
@@ -135,11 +136,9 @@ class ProfilePolicy:
             )
         return cls(profile)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Return ``(action, state)`` for one observation or a batch (unnormalized: time last)."""
-        obs = np.asarray(observation, dtype=float)
-        actions = (2.0 * self.profile.params(obs[..., -1]) - 1.0).astype(np.float32)
-        return actions, state
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """The profile's action at each observation's time (its last entry, [s])."""
+        return (2.0 * self.profile.params(observations[:, -1]) - 1.0).astype(np.float32)
 
 
 # ---------------------------------------------------------------------------- search

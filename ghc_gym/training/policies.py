@@ -37,6 +37,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule, SchedulePolicy
 from ghc_gym.training.run_setup import RunSetup
 
@@ -51,12 +52,7 @@ __all__ = [
 ]
 
 
-def _batched(observation: Any) -> tuple[np.ndarray, bool]:
-    obs = np.asarray(observation, dtype=float)
-    return (obs[None] if obs.ndim == 1 else obs), obs.ndim == 1
-
-
-class FixedPolicy:
+class FixedPolicy(BatchPolicy):
     """A constant action: a hierarchy string or pairwise priority values.
 
     Args:
@@ -87,20 +83,12 @@ class FixedPolicy:
                 raise ValueError(f"expected {n_pairs} or {size} values in [0, 1], got {params!r}")
             self.action = (2.0 * p - 1.0).astype(np.float32)
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)`` (one action per observation of a batch)."""
-        obs, single = _batched(observation)
-        actions = np.repeat(self.action[None], len(obs), axis=0)
-        return (actions[0] if single else actions), state
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """The constant action, once per observation."""
+        return np.repeat(self.action[None], len(observations), axis=0)
 
 
-class ScriptedPolicy:
+class ScriptedPolicy(BatchPolicy):
     """The env's own rule, ``env.unwrapped.scripted_hierarchy(observation)``, as a policy.
 
     Args:
@@ -133,20 +121,12 @@ class ScriptedPolicy:
             self._cache[h] = np.asarray(self.base.encode_action(h))
         return self._cache[h]
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)``; the observation must be unnormalized."""
-        obs, single = _batched(observation)
-        actions = np.stack([self._action(row) for row in obs])
-        return (actions[0] if single else actions), state
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """The rule's action for each (unnormalized) observation."""
+        return np.stack([self._action(row) for row in observations])
 
 
-class RandomPolicy:
+class RandomPolicy(BatchPolicy):
     """Uniform random actions (in the box, or among the discrete choices), reproducible per episode.
 
     Args:
@@ -162,22 +142,13 @@ class RandomPolicy:
         """Reseed (the evaluation does so at every episode start with the episode's seed)."""
         self.rng = np.random.default_rng(seed)
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)``."""
-        obs, single = _batched(observation)
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """One uniform random action per observation."""
         if isinstance(self.action_space, gym.spaces.Discrete):
-            actions = self.rng.integers(0, self.action_space.n, len(obs)) + self.action_space.start
-        else:
-            shape = (len(obs), *self.action_space.shape)
-            low, high = self.action_space.low, self.action_space.high
-            actions = self.rng.uniform(low, high, shape).astype(np.float32)
-        return (actions[0] if single else actions), state
+            return self.rng.integers(0, self.action_space.n, len(observations)) + self.action_space.start
+        shape = (len(observations), *self.action_space.shape)
+        low, high = self.action_space.low, self.action_space.high
+        return self.rng.uniform(low, high, shape).astype(np.float32)
 
 
 class SB3Policy:
@@ -234,8 +205,10 @@ class SB3Policy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)`` for unnormalized observations."""
-        obs, single = _batched(observation)
+        """Return ``(action, state)`` for unnormalized observations (one or a batch)."""
+        obs = np.asarray(observation, dtype=float)
+        single = obs.ndim == 1
+        obs = obs[None] if single else obs
         if self.obs_rms is not None:
             obs = self.obs_rms.normalize_obs(obs)
         actions, state = self.model.predict(obs, state, episode_start, deterministic)

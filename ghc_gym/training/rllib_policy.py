@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.training.run_setup import RunSetup
 
 __all__ = ["RUN_FILE", "RLlibPolicy"]
@@ -17,7 +18,7 @@ __all__ = ["RUN_FILE", "RLlibPolicy"]
 RUN_FILE = "ghc_gym_run.json"
 
 
-class RLlibPolicy:
+class RLlibPolicy(BatchPolicy):
     """A policy restored from an RLlib checkpoint of :func:`train_rllib` (``rllib:PATH``).
 
     Applies the checkpoint's observation filter (mean and std, without updating them), then the
@@ -84,14 +85,12 @@ class RLlibPolicy:
             f.running_stats = RunningStat.from_state(agent_state["running_stats"][0])
             self._filter = f
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Return ``(action, state)`` for unnormalized observations (one or a batch)."""
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """The module's deterministic actions for unnormalized observations."""
         import torch
         from ray.rllib.core.columns import Columns
 
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
+        batch = observations
         if self._filter is not None:
             batch = np.stack([self._filter(row, update=False) for row in batch])
         with torch.no_grad():
@@ -99,8 +98,6 @@ class RLlibPolicy:
         logits = out[Columns.ACTION_DIST_INPUTS].numpy()
         space = self.module.action_space
         if isinstance(space, gym.spaces.Discrete):
-            actions = logits.argmax(axis=-1)
-        else:
-            n = int(np.prod(space.shape))
-            actions = np.clip(logits[:, :n], space.low, space.high).astype(space.dtype)
-        return (actions[0] if single else actions), state
+            return logits.argmax(axis=-1)
+        n = int(np.prod(space.shape))
+        return np.clip(logits[:, :n], space.low, space.high).astype(space.dtype)
