@@ -55,10 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     scores = np.array([merged[s] for s in sorted(merged)])
     learned = summarize(scores)
     rows = {r["policy"]: r for r in stored["results"]}
-    fixed = {s: float(np.mean(stored["episode_returns"][s])) for s in rows if s.startswith("fixed:")}
     returns = stored["episode_returns"]
     baseline = {s: summarize(np.array(returns[s])) for s in rows if not s.startswith("sb3:")}
-    best_fixed = max(fixed, key=lambda s: baseline[s].iqm)
+    best_fixed = max((s for s in baseline if s.startswith("fixed:")), key=lambda s: baseline[s].iqm)
     rule = next(s for s in rows if s.startswith("scripted"))
     lines += [
         "",

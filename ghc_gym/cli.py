@@ -184,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_reproduce)
 
     from ghc_gym.training.evaluate import add_evaluate_arguments
+    from ghc_gym.training.sweep import add_sweep_arguments
     from ghc_gym.training.train import add_train_arguments
 
     train = sub.add_parser(
@@ -208,20 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the training runs listed in a sweep file as Ray Tune trials, on this machine or a "
         "Ray cluster; finished trials are not rerun. The file's format: ghc_gym.training.sweep.",
     )
-    sweep.add_argument("file", help="the sweep file (YAML)")
-    sweep.add_argument("--address", default=None, help="a running Ray cluster (default: start a local one)")
-    sweep.add_argument("--max-trials", type=int, default=None, help="run at most this many unfinished trials")
-    sweep.add_argument(
-        "--max-concurrent", type=int, default=None, help="trials at once (default: as the CPUs allow)"
-    )
-    sweep.add_argument(
-        "--num-cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)"
-    )
-    sweep.add_argument("--list", action="store_true", help="list the trials and their state; run nothing")
-    sweep.add_argument(
-        "-v", "--verbose", type=int, default=1, help="0 silent, 1 status (default), 2 per trial"
-    )
-    sweep.set_defaults(func=_sweep)
+    add_sweep_arguments(sweep).set_defaults(func=_sweep)
     return parser
 
 
@@ -246,39 +234,9 @@ def _curves(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import importlib.util
+    from ghc_gym.training.sweep import run
 
-    from ghc_gym.training.sweep import load_sweep, run_sweep, trial_status
-
-    for name in ("max_trials", "max_concurrent", "num_cpus"):
-        if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
-    if args.address is not None and args.num_cpus is not None:
-        raise ValueError("--num-cpus sizes a local Ray instance; a cluster joined with --address has its own")
-    sweep = load_sweep(args.file)
-    if args.list:
-        for trial in sweep.trials:
-            record = trial_status(sweep, trial)
-            state = f"finished in {record['wall_time_s']:.0f} s" if record else "to run"
-            print(f"{trial.name}  cpus={trial.cpus}  {state}")
-        return 0
-    if importlib.util.find_spec("ray") is None or importlib.util.find_spec("ray.tune") is None:
-        raise SystemExit("ghc-gym sweep: needs Ray Tune: pip install -e '.[tune]'")
-    failed = run_sweep(
-        sweep,
-        address=args.address,
-        max_trials=args.max_trials,
-        max_concurrent=args.max_concurrent,
-        num_cpus=args.num_cpus,
-        verbose=args.verbose,
-    )
-    if failed:
-        print(
-            f"ghc-gym sweep: {len(failed)} trials failed: {', '.join(failed)} (see their train.log)",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
+    return run(args)
 
 
 #: MuJoCo's words when no OpenGL backend could be loaded, and what to do about it.

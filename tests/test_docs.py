@@ -123,7 +123,7 @@ def test_the_pages_relative_links_exist() -> None:
                 assert (page.parent / link).resolve().exists(), f"{page.relative_to(ROOT)} links to {link}"
 
 
-def test_the_getting_started_env_example_runs_and_the_rule_avoids_collisions() -> None:
+def test_the_getting_started_env_example_runs_and_the_rule_reaches() -> None:
     text = (DOCS / "getting-started.md").read_text()
     code = re.search(r"## A first env\n\n```python\n(.*?)```", text, re.S).group(1)
     scope: dict = {}

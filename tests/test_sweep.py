@@ -185,6 +185,8 @@ def test_a_sweep_stopped_after_its_first_trial_resumes_without_rerunning_it(
     record = trial_status(sweep, done)
     assert record is not None and trial_status(sweep, pending) is None
     stamp = (sweep.trial_dir(done) / TRIAL_FILE).stat().st_mtime_ns
+    copy = in_tmp / "results" / "cmaes" / "KukaObstacle-v2_s0" / TRIAL_FILE
+    copied = copy.stat().st_mtime_ns
 
     # then resumed on a two-node cluster joined through --address
     from ray.cluster_utils import Cluster
@@ -200,6 +202,7 @@ def test_a_sweep_stopped_after_its_first_trial_resumes_without_rerunning_it(
     assert "1 of 2 trials finished; running 1" in second.stdout
     assert trial_status(sweep, done) == record  # not rerun: the same record, the same file
     assert (sweep.trial_dir(done) / TRIAL_FILE).stat().st_mtime_ns == stamp
+    assert copy.stat().st_mtime_ns == copied  # its collected copy is not copied again
     ppo = trial_status(sweep, pending)
     assert ppo is not None and ppo["run_dir"] == "ppo/ghc_gym-KukaObstacle-v2_1"
     # both runs are in the zoo's layout under collect, readable as runs

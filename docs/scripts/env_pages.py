@@ -138,11 +138,7 @@ def _tasks(u) -> str:
 
 
 def _observation(u) -> str:
-    rows = []
-    for e in u.observation_layout.entries:
-        s = u.observation_layout[e.name]
-        index = str(s.start) if e.size == 1 else f"{s.start}-{s.stop - 1}"
-        rows.append([index, f"`{e.name}`", _md(e.description), e.unit])
+    rows = [[i, f"`{name}`", _md(entry), unit] for i, name, entry, unit in u.observation_layout.rows()]
     return _table(["index", "name", "entry", "unit"], rows)
 
 

@@ -117,13 +117,18 @@ class ObservationLayout:
         """Entry ``name`` of one observation (or of a batch, along the last axis)."""
         return np.asarray(observation)[..., self[name]]
 
-    def table(self) -> str:
-        """The layout as a reStructuredText table: index range, name, description and unit."""
-        rows = []
+    def rows(self) -> list[tuple[str, str, str, str]]:
+        """One ``(index range, name, description, unit)`` per entry (``"14"``, ``"15-17"``)."""
+        out = []
         for e in self.entries:
             s = self._slices[e.name]
             index = str(s.start) if e.size == 1 else f"{s.start}-{s.stop - 1}"
-            rows.append((index, f"``{e.name}``", e.description, e.unit))
+            out.append((index, e.name, e.description, e.unit))
+        return out
+
+    def table(self) -> str:
+        """The layout as a reStructuredText table: index range, name, description and unit."""
+        rows = [(index, f"``{name}``", entry, unit) for index, name, entry, unit in self.rows()]
         return rst_table(("index", "name", "entry", "unit"), rows)
 
 

@@ -38,6 +38,8 @@ requires.
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import json
 import os
 import shutil
@@ -61,8 +63,10 @@ __all__ = [
     "TRIAL_FILE",
     "Sweep",
     "SweepTrial",
+    "add_sweep_arguments",
     "collect_trial",
     "load_sweep",
+    "run",
     "run_sweep",
     "trial_status",
 ]
@@ -156,12 +160,11 @@ def _positive(what: str, value: Any, *, allow_zero: bool = False) -> int | None:
     return int(value)
 
 
-def _cpus(algo: str, env_id: str, n_envs: int | None, conf_file: str | None, base: Path) -> int:
+def _cpus(algo: str, env_id: str, n_envs: int | None, conf_file: str | None) -> int:
     """The processes a run starts: its vector envs (or CMA-ES workers), at least one."""
     if n_envs is not None:
         return max(1, n_envs)
     path = Path(conf_file) if conf_file else default_conf_file(algo)
-    path = path if path.is_absolute() or conf_file is None else base / path
     return max(1, int(load_hyperparams(path, env_id).get("n_envs", 1)))
 
 
@@ -210,7 +213,7 @@ def _entry_trials(index: int, entry: Any, base: Path) -> list[SweepTrial]:
                     total_timesteps=_positive(f"{what}: total_timesteps", entry.get("total_timesteps")),
                     max_episode_steps=_positive(f"{what}: max_episode_steps", entry.get("max_episode_steps")),
                     n_envs=n_envs,
-                    cpus=cpus or _cpus(algo, env_id, n_envs, conf_file, base),
+                    cpus=cpus or _cpus(algo, env_id, n_envs, conf_file),
                 )
             )
     return trials
@@ -262,10 +265,15 @@ def trial_status(sweep: Sweep, trial: SweepTrial) -> dict[str, Any] | None:
     return record if record.get("status") == "finished" else None
 
 
+def _run_name(trial: SweepTrial) -> str:
+    """The env part of the trial's run folder: the zoo's ``ghc_gym-<Id>`` or CMA-ES's ``<Id>``."""
+    return zoo_env_name(trial.env_id) if trial.algo in ZOO_ALGOS else env_name(trial.env_id)
+
+
 def _run_dir(trial_dir: Path, trial: SweepTrial) -> Path:
     """The run folder ``ghc-gym train`` wrote under ``trial_dir``."""
     folder = trial_dir / trial.algo
-    name = zoo_env_name(trial.env_id) if trial.algo in ZOO_ALGOS else env_name(trial.env_id)
+    name = _run_name(trial)
     runs = sorted(p for p in folder.glob(f"{name}_*") if p.is_dir())
     if len(runs) != 1:
         raise RuntimeError(f"expected one run folder under {folder}, found {[p.name for p in runs]}")
@@ -349,14 +357,19 @@ def _tune_trainable(config: dict[str, Any]) -> None:  # pragma: no cover - runs 
 
 
 def collect_trial(sweep: Sweep, trial: SweepTrial) -> Path | None:
-    """Copy a finished trial's run into ``sweep.collect`` (zoo layout); return the copy's folder."""
+    """Copy a finished trial's run into ``sweep.collect`` (zoo layout); return the copy's folder.
+
+    A copy that holds the trial's record already is left as it is (nothing is copied twice).
+    """
     record = trial_status(sweep, trial)
     if sweep.collect is None or record is None:
         return None
     src = sweep.trial_dir(trial) / record["run_dir"]
     base = sweep.collect / trial.variant if trial.variant else sweep.collect
-    name = zoo_env_name(trial.env_id) if trial.algo in ZOO_ALGOS else env_name(trial.env_id)
-    dst = base / trial.algo / f"{name}_s{trial.seed}"
+    dst = base / trial.algo / f"{_run_name(trial)}_s{trial.seed}"
+    copied = dst / TRIAL_FILE
+    if copied.is_file() and json.loads(copied.read_text()) == record:
+        return dst
     if dst.exists():
         shutil.rmtree(dst)
     shutil.copytree(src, dst)
@@ -414,7 +427,6 @@ def _tune(
     if started:
         ray.init(address=address, num_cpus=num_cpus, include_dashboard=False, log_to_driver=verbose > 1)
     try:
-        by_name = {t.name: t for t in pending}
         cpus = max(t.cpus for t in pending)
         available = int(ray.cluster_resources().get("CPU", 0))
         if cpus > available:
@@ -450,8 +462,60 @@ def _tune(
             ),
         )
         results = tuner.fit()
-        failed = [r.config["trial_config"]["trial"]["name"] for r in results if r.error is not None]
-        return [n for n in failed if n in by_name]
+        return [r.config["trial_config"]["trial"]["name"] for r in results if r.error is not None]
     finally:
         if started:
             ray.shutdown()
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the options of ``ghc-gym sweep`` to ``parser``."""
+    parser.add_argument("file", help="the sweep file (YAML)")
+    parser.add_argument("--address", default=None, help="a running Ray cluster (default: start a local one)")
+    parser.add_argument(
+        "--max-trials", type=int, default=None, help="run at most this many unfinished trials"
+    )
+    parser.add_argument(
+        "--max-concurrent", type=int, default=None, help="trials at once (default: as the CPUs allow)"
+    )
+    parser.add_argument(
+        "--num-cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)"
+    )
+    parser.add_argument("--list", action="store_true", help="list the trials and their state; run nothing")
+    parser.add_argument(
+        "-v", "--verbose", type=int, default=1, help="0 silent, 1 status (default), 2 per trial"
+    )
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``ghc-gym sweep`` from parsed arguments (see :func:`add_sweep_arguments`)."""
+    for name in ("max_trials", "max_concurrent", "num_cpus"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
+    if args.address is not None and args.num_cpus is not None:
+        raise ValueError("--num-cpus sizes a local Ray instance; a cluster joined with --address has its own")
+    sweep = load_sweep(args.file)
+    if args.list:
+        for trial in sweep.trials:
+            record = trial_status(sweep, trial)
+            state = f"finished in {record['wall_time_s']:.0f} s" if record else "to run"
+            print(f"{trial.name}  cpus={trial.cpus}  {state}")
+        return 0
+    if importlib.util.find_spec("ray") is None or importlib.util.find_spec("ray.tune") is None:
+        raise SystemExit("ghc-gym sweep: needs Ray Tune: pip install -e '.[tune]'")
+    failed = run_sweep(
+        sweep,
+        address=args.address,
+        max_trials=args.max_trials,
+        max_concurrent=args.max_concurrent,
+        num_cpus=args.num_cpus,
+        verbose=args.verbose,
+    )
+    if failed:
+        print(
+            f"ghc-gym sweep: {len(failed)} trials failed: {', '.join(failed)} (see their train.log)",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
