@@ -39,7 +39,8 @@ find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREF
 message(STATUS "Pinocchio from ${CMEEL_PREFIX}")
 
 nanobind_add_module(_engine NB_STATIC NOMINSIZE
-  cpp/bindings.cpp cpp/ghc_tick.cpp cpp/dual_active_set.cpp cpp/dynamics.cpp cpp/solver_comparison.cpp)
+  cpp/bindings.cpp cpp/ghc_tick.cpp cpp/task_terms.cpp cpp/projectors.cpp cpp/symmetric_eigen.cpp
+  cpp/dual_active_set.cpp cpp/dynamics.cpp cpp/solver_comparison.cpp)
 target_include_directories(_engine SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 # The definitions Pinocchio's CMake package exports (boost's variant needs the larger MPL limits).
 target_compile_definitions(_engine PRIVATE

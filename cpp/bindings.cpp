@@ -24,6 +24,11 @@ Eigen::VectorXd to_vector(const Vector& a) {
   return Eigen::Map<const Eigen::VectorXd>(a.data(), static_cast<Eigen::Index>(a.shape(0)));
 }
 
+/// The array's entries in place (no copy).
+Eigen::Map<const Eigen::VectorXd> view(const Vector& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
+}
+
 GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& frame_ids,
                    const std::vector<ghc_engine::TaskLaw>& laws, bool has_limits, Vector q_min, Vector q_max,
                    Vector v_max, Vector tau_max, Vector braking_acceleration,
@@ -73,9 +78,12 @@ NB_MODULE(_engine, m) {
         using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
         const Eigen::MatrixXd J = Eigen::Map<const RowMajor>(
             jacobian.data(), static_cast<Eigen::Index>(jacobian.shape(0)), static_cast<Eigen::Index>(jacobian.shape(1)));
-        const Eigen::MatrixXd a = Eigen::Map<const RowMajor>(alpha.data(), nt, nt);
-        std::vector<Eigen::MatrixXd> out;
-        ghc_engine::generalized_projectors(J, row_start, a, eps, out);
+        const Eigen::Map<const RowMajor> a(alpha.data(), nt, nt);
+        const int n_joints = static_cast<int>(jacobian.shape(1));
+        std::vector<Eigen::MatrixXd> out(nt, Eigen::MatrixXd(n_joints, n_joints));
+        ghc_engine::ProjectorWork work;
+        work.reserve(n_joints, nt);
+        ghc_engine::generalized_projectors(J, row_start, a, eps, out, work);
         const size_t n = jacobian.shape(1);
         auto* data = new double[nt * n * n];
         for (int i = 0; i < nt; ++i) {
@@ -176,7 +184,7 @@ NB_MODULE(_engine, m) {
             }
             const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
                 a(alpha.data(), nt, nt);
-            const auto status = self.compute(to_vector(q), to_vector(v), a, params.data(), contact_ptr,
+            const auto status = self.compute(view(q), view(v), a, params.data(), contact_ptr,
                                              out.data());
             return static_cast<int>(status);
           },
@@ -192,7 +200,7 @@ NB_MODULE(_engine, m) {
             if (out.shape(0) != static_cast<size_t>(self.kinematics_size())) {
               throw std::invalid_argument("out must have kinematics_size entries");
             }
-            self.kinematics(to_vector(q), to_vector(v), out.data());
+            self.kinematics(view(q), view(v), out.data());
           },
           "q"_a, "v"_a, "out"_a,
           "M, h and the tracked frames' kinematics at (q, v) into `out`; the next compute at the "

@@ -16,23 +16,6 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// The force task's PI law (ForceTask.commanded_force): advances the integral in place.
-double commanded_force(const ForceGains& g, double target, double measured, double& integral, double dt) {
-  const double err = target - measured;
-  if (g.ki > 0.0) {
-    const double bound = g.integral_limit / g.ki;
-    integral = std::clamp(integral + err * dt, -bound, bound);
-  }
-  const double feedforward = g.wrench_in_dynamics ? 0.0 : target;
-  return feedforward + g.kp * err + g.ki * integral;
-}
-
-template <class... Ts>
-struct overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-overloaded(Ts...) -> overloaded<Ts...>;
 }  // namespace
 
 GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
@@ -118,131 +101,34 @@ GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_id
   z_task_.assign(nt, VectorXd::Zero(n_));
   upper_is_position_.setConstant(n_, false);
   lower_is_position_.setConstant(n_, false);
-}
-
-void GHCTick::task_terms(double* params) {
-  const double dt = settings_.dt;
-  const VectorXd& q = q_;
-  const VectorXd& v = v_;
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  for (std::size_t i = 0; i < tasks_.size(); ++i) {
-    TaskSpec& t = tasks_[i];
-    const int row = row_start_[i];
-    double* p = params + t.offset;
-    const auto in = [&](int field) { return p + t.input_offsets[field]; };
-    std::visit(
-        overloaded{
-            [&](const ExternalLaw& law) {
-              // Computed in Python from kinematics() at this state: J, y = xdd^d - Jdot v, error.
-              jacobian_.middleRows(row, law.dim) =
-                  Eigen::Map<const RowMajor>(in(ExternalLaw::kJacobian), law.dim, n_);
-              target_.segment(row, law.dim) = Eigen::Map<const VectorXd>(in(ExternalLaw::kTarget), law.dim);
-              error_.segment(row, law.dim) = Eigen::Map<const VectorXd>(in(ExternalLaw::kError), law.dim);
-            },
-            [&](const FramePositionLaw& law) {
-              const FrameKinematics& f = dynamics_.frames[law.frame];
-              const double* target = in(FramePositionLaw::kTarget);
-              const double* velocity = in(FramePositionLaw::kTargetVelocity);
-              const double* acceleration = in(FramePositionLaw::kTargetAcceleration);
-              for (int r = 0; r < t.dim; ++r) {
-                const int a = law.axes[r];
-                const double err = target[a] - f.position[a];
-                jacobian_.row(row + r) = f.jacobian.row(a);
-                error_[row + r] = err;
-                const double acc = acceleration[a] + law.kp * err + law.kd * (velocity[a] - f.velocity[a]);
-                target_[row + r] = acc - f.jdot_v[a];
-              }
-            },
-            [&](const FrameOrientationLaw& law) {
-              const FrameKinematics& f = dynamics_.frames[law.frame];
-              const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> target(
-                  in(FrameOrientationLaw::kTarget));
-              const double* velocity = in(FrameOrientationLaw::kTargetVelocity);
-              const double* acceleration = in(FrameOrientationLaw::kTargetAcceleration);
-              const Eigen::Vector3d err = log3(target * f.rotation.transpose());
-              jacobian_.middleRows(row, 3) = f.jacobian.bottomRows(3);
-              error_.segment<3>(row) = err;
-              for (int r = 0; r < 3; ++r) {
-                const double acc = acceleration[r] + law.kp * err[r] + law.kd * (velocity[r] - f.velocity[3 + r]);
-                target_[row + r] = acc - f.jdot_v[3 + r];
-              }
-            },
-            [&](const PostureLaw& law) {
-              const double* target = in(PostureLaw::kTarget);
-              jacobian_.middleRows(row, n_).setIdentity();
-              for (int j = 0; j < n_; ++j) {
-                const double err = target[j] - q[j];
-                error_[row + j] = err;
-                target_[row + j] = law.kp * err - law.kd * v[j];
-              }
-            },
-            [&](const ForceLaw& law) {
-              const FrameKinematics& f = dynamics_.frames[law.frame];
-              const Eigen::Vector3d& u = law.direction;
-              double& integral = *in(ForceLaw::kIntegral);
-              const double desired = *in(ForceLaw::kTarget), measured = *in(ForceLaw::kMeasured);
-              jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
-              const double drift = u.dot(f.jdot_v.head<3>());
-              const VectorXd jt = jacobian_.row(row).transpose();
-              const double lam_inv = jt.dot(llt_mass_.solve(jt));  // J M^-1 J^T (eq. 3)
-              const double xd = u.dot(f.velocity.head<3>());
-              const double fc = commanded_force(law.gains, desired, measured, integral, dt);
-              target_[row] = lam_inv * fc - law.gains.kd_velocity * xd - drift;
-              error_[row] = desired - measured;
-            },
-            [&](const HybridForcePositionLaw& law) {
-              const FrameKinematics& f = dynamics_.frames[law.frame];
-              const Eigen::Matrix3d& axes = law.axes;
-              const Eigen::Map<const Eigen::Vector3d> target(in(HybridForcePositionLaw::kTarget));
-              double& integral = *in(HybridForcePositionLaw::kIntegral);
-              jacobian_.middleRows(row, 3) = axes * f.jacobian.topRows(3);
-              const Eigen::Vector3d drift = axes * f.jdot_v.head<3>();
-              Eigen::Vector3d err = axes * (target - f.position);
-              const Eigen::Vector3d vel = axes * f.velocity.head<3>();
-              Eigen::Vector3d acc = law.kp * err - law.kd * vel;
-              if (*in(HybridForcePositionLaw::kInContact) != 0.0) {
-                const double desired = *in(HybridForcePositionLaw::kForceTarget);
-                const double measured = *in(HybridForcePositionLaw::kMeasured);
-                const VectorXd jt = jacobian_.row(row + 2).transpose();
-                const double lam_inv = jt.dot(llt_mass_.solve(jt));
-                const double fc = commanded_force(law.gains, desired, measured, integral, dt);
-                acc[2] = lam_inv * fc - law.gains.kd_velocity * vel[2];
-                err[2] = desired - measured;
-              } else if (dt > 0.0) {
-                integral = 0.0;  // no integral wind-up while flying
-              }
-              error_.segment<3>(row) = err;
-              target_.segment<3>(row) = acc - drift;
-            },
-            [&](const JointLimitLaw& law) {
-              // One row per joint, active inside the margin: e = max(lower - q, 0) - max(q - upper, 0).
-              jacobian_.middleRows(row, n_).setZero();
-              for (int j = 0; j < n_; ++j) {
-                const double err = std::max(law.lower[j] - q[j], 0.0) - std::max(q[j] - law.upper[j], 0.0);
-                error_[row + j] = err;
-                const bool near = err != 0.0;
-                jacobian_(row + j, j) = near ? 1.0 : 0.0;
-                target_[row + j] = near ? law.kp * err - law.kd * v[j] : 0.0;
-              }
-            },
-            [&](const DistanceLaw& law) {
-              const FrameKinematics& f = dynamics_.frames[law.frame];
-              const Eigen::Map<const Eigen::Vector3d> obstacle(in(DistanceLaw::kObstacle));
-              const Eigen::Map<const Eigen::Vector3d> obstacle_velocity(in(DistanceLaw::kObstacleVelocity));
-              const Eigen::Vector3d rel = f.position - obstacle;
-              const double d = rel.norm();
-              const Eigen::Vector3d u =
-                  d > law.min_distance ? Eigen::Vector3d(rel / d) : Eigen::Vector3d(0.0, 0.0, 1.0);
-              jacobian_.row(row) = u.transpose() * f.jacobian.topRows(3);
-              const double drift = u.dot(f.jdot_v.head<3>());
-              const double d_dot = u.dot(f.velocity.head<3>() - obstacle_velocity);
-              const double gap = std::max(law.safe_distance - d, 0.0);
-              target_[row] = law.kp * gap - law.kd * d_dot - drift;
-              error_[row] = gap;
-            },
-        },
-        t.law);
+  // Every per-tick buffer at its largest size, so that a tick allocates nothing.
+  q_ = VectorXd::Zero(n_);
+  v_ = VectorXd::Zero(n_);
+  contact_ = VectorXd::Zero(n_);
+  upper_ = VectorXd::Zero(n_);
+  lower_ = VectorXd::Zero(n_);
+  llt_mass_ = Eigen::LLT<MatrixXd>(n_);
+  for (auto& llt : task_llt_) llt = Eigen::LLT<MatrixXd>(n_);
+  projector_work_.reserve(n_, nt);
+  W_ = MatrixXd::Zero(n_, n_);
+  D_ = MatrixXd::Zero(n_, n_);
+  factor_ = MatrixXd::Zero(n_, n_);
+  ML_ = MatrixXd::Zero(n_, n_);
+  for (VectorXd* x : {&Mq0_, &bias_, &v_next_, &tau_, &clipped_, &mu_, &ui_, &column_, &solved_, &qdd0_, &qdd_, &xi_}) {
+    *x = VectorXd::Zero(n_);
   }
+  row_error_ = VectorXd::Zero(m_);
+  llt_ = Eigen::LLT<MatrixXd>(n_);
+  eig_.reserve(n_);
+  // The QP over [xi; s]: at most n + n unknowns and 2n torque rows, 2n velocity rows, n bounds.
+  const int k_max = 2 * n_;
+  const int rows_max = 5 * n_;
+  P_ = MatrixXd::Zero(k_max, k_max);
+  c_ = VectorXd::Zero(k_max);
+  x_ = VectorXd::Zero(k_max);
+  G_ = MatrixXd::Zero(rows_max, k_max);
+  h_ = VectorXd::Zero(rows_max);
+  qp_.reserve(k_max, rows_max);
 }
 
 void GHCTick::saturate_targets() {
@@ -257,7 +143,8 @@ void GHCTick::saturate_targets() {
   }
 }
 
-void GHCTick::velocity_bounds(const VectorXd& q) {
+void GHCTick::velocity_bounds() {
+  const VectorXd& q = q_;
   upper_.setConstant(n_, kInf);
   lower_.setConstant(n_, -kInf);
   upper_is_position_.setConstant(n_, false);
@@ -280,55 +167,18 @@ void GHCTick::velocity_bounds(const VectorXd& q) {
   }
 }
 
-void generalized_projectors(const MatrixXd& jacobian, const std::vector<int>& row_start,
-                            const MatrixXd& alpha, double eps, std::vector<MatrixXd>& out) {
-  const int nt = static_cast<int>(alpha.rows());
-  const int n = static_cast<int>(jacobian.cols());
-  std::vector<int> order(nt);
-  MatrixXd basis(n, n);
-  VectorXd w(n);
-  std::vector<double> weight(n);
-  out.resize(nt);
-  for (int i = 0; i < nt; ++i) {
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(),
-                     [&](int a, int b) { return alpha(i, a) > alpha(i, b); });
-    int r = 0;
-    for (int j : order) {
-      const double a = alpha(i, j);
-      if (!(a > 0.0) || r >= n) break;
-      for (int row = row_start[j]; row < row_start[j + 1] && r < n; ++row) {
-        w = jacobian.row(row).transpose();
-        for (int b = 0; b < r; ++b) w -= w.dot(basis.col(b)) * basis.col(b);
-        const double norm = w.norm();
-        if (norm > eps) {
-          basis.col(r) = w / norm;
-          weight[r] = a;
-          ++r;
-        }
-      }
-    }
-    MatrixXd& P = out[i];
-    P.setIdentity(n, n);
-    for (int b = 0; b < r; ++b) P.noalias() -= weight[b] * basis.col(b) * basis.col(b).transpose();
-  }
-}
-
-void GHCTick::projectors(const MatrixXd& alpha) {
-  generalized_projectors(jacobian_, row_start_, alpha, settings_.eps, projector_);
-}
-
-TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
+TickStatus GHCTick::solve() {
   const int nt = n_tasks();
   const double w_r = settings_.regularization;
   const double w_t = settings_.torque_regularization;
   const double dt = settings_.dt;
+  const VectorXd& v = v_;
   const MatrixXd& M = dynamics_.mass_matrix;
   // Per task: D_i = J_i^T J_i + w_r I = L_i L_i^T, b_i = J_i^T y_i - w_r d v;
   // Y_i = L_i^-1 P_i and z_i = L_i^-1 b_i, so that W = sum_i P_i D_i^-1 P_i = sum_i Y_i^T Y_i and
   // qdd0 = sum_i P_i D_i^-1 b_i = sum_i Y_i^T z_i.
-  W_.setZero(n_, n_);
-  qdd0_.setZero(n_);
+  W_.setZero();
+  qdd0_.setZero();
   for (int i = 0; i < nt; ++i) {
     const auto Ji = jacobian_.middleRows(row_start_[i], tasks_[i].dim);
     const auto yi = target_.segment(row_start_[i], tasks_[i].dim);
@@ -344,8 +194,10 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
     W_.selfadjointView<Eigen::Lower>().rankUpdate(y_task_[i].transpose());
     qdd0_.noalias() += y_task_[i].transpose() * z_task_[i];
   }
-  MatrixXd& W = W_;
-  W = W.selfadjointView<Eigen::Lower>();
+  for (int col = 1; col < n_; ++col) {  // W's upper triangle from its lower one
+    for (int row = 0; row < col; ++row) W_(row, col) = W_(col, row);
+  }
+  const MatrixXd& W = W_;
   // W = L L^T: qdd = qdd0 + L xi and the tasks' part of the cost is ||xi||^2.
   // A pivot (or eigenvalue) below kRankCut times nt / w_r, a bound on W's eigenvalues
   // (P_i <= I, D_i^-1 <= I / w_r), counts as zero: W's rounding in the directions every
@@ -357,35 +209,47 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
   factor_is_cholesky_ = llt_.info() == Eigen::Success;
   if (factor_is_cholesky_) {
     factor_ = llt_.matrixL();
+    factor_cols_ = n_;
     const double pivot = factor_.diagonal().minCoeff();
     factor_is_cholesky_ = pivot * pivot > kRankCut * w_scale;
   }
   if (!factor_is_cholesky_) {  // W singular: the reachable accelerations are qdd0 + range(W)
-    eig_.compute(W);
+    if (!eig_.compute(W)) return TickStatus::kNonFinite;  // W holds a NaN or an infinity
     const VectorXd& lam = eig_.eigenvalues();
     const double cut = kRankCut * w_scale;
-    int r = 0;
-    for (int j = 0; j < n_; ++j) r += lam[j] > cut ? 1 : 0;
     rank_cut_ = cut;
-    factor_.resize(n_, r);
     int col = 0;
     for (int j = 0; j < n_; ++j) {
       if (lam[j] > cut) factor_.col(col++) = eig_.eigenvectors().col(j) * std::sqrt(lam[j]);
     }
+    factor_cols_ = col;
   }
-  const int r = static_cast<int>(factor_.cols());
+  const int r = factor_cols_;
+  const auto factor = factor_.leftCols(r);
   const int ns = has_limits_ ? n_ : 0;
   const int k = r + ns;
-  const MatrixXd ML = M * factor_;
-  const VectorXd Mq0 = M * qdd0_;
-  P_.setZero(k, k);
-  P_.topLeftCorner(r, r).noalias() = (2.0 * w_t) * ML.transpose() * ML;
-  P_.topLeftCorner(r, r).diagonal().array() += 2.0;
-  c_.setZero(k);
-  c_.head(r).noalias() = (2.0 * w_t) * ML.transpose() * Mq0;
+  auto ML = ML_.leftCols(r);
+  ML.noalias() = M * factor;
+  Mq0_.noalias() = M * qdd0_;
   int rows = 0;
+  int finite = 0;
   if (has_limits_) {
-    P_.bottomRightCorner(ns, ns).diagonal().setConstant(2.0);
+    for (int j = 0; j < n_; ++j) finite += (std::isfinite(upper_[j]) ? 1 : 0) + (std::isfinite(lower_[j]) ? 1 : 0);
+    rows = (limits_.torque ? 2 * n_ : 0) + finite + ns;
+  }
+  k_ = k;
+  rows_ = rows;
+  auto P = P_.topLeftCorner(k, k);
+  auto c = c_.head(k);
+  auto G = G_.topLeftCorner(rows, k);
+  auto h = h_.head(rows);
+  P.setZero();
+  P.topLeftCorner(r, r).noalias() = (2.0 * w_t) * ML.transpose() * ML;
+  P.topLeftCorner(r, r).diagonal().array() += 2.0;
+  c.setZero();
+  c.head(r).noalias() = (2.0 * w_t) * ML.transpose() * Mq0_;
+  if (has_limits_) {
+    P.bottomRightCorner(ns, ns).diagonal().setConstant(2.0);
     // The exact penalty must outweigh the cost's pull on the velocity rows, which grows with the
     // largest acceleration in play: the tasks' (at most max_task_acceleration per row) or the
     // return from past a bound (the excess over dt). Same rule as Controller._slack_weight.
@@ -395,42 +259,39 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
       if (std::isfinite(lower_[j])) excess = std::max(excess, lower_[j] - v[j]);
     }
     const double scale = std::max(1.0, settings_.penalty_growth * excess / dt / settings_.max_task_acceleration);
-    c_.tail(ns).setConstant(settings_.slack_weight * scale);
-    int finite = 0;
-    for (int j = 0; j < n_; ++j) finite += (std::isfinite(upper_[j]) ? 1 : 0) + (std::isfinite(lower_[j]) ? 1 : 0);
-    rows = (limits_.torque ? 2 * n_ : 0) + finite + ns;
+    c.tail(ns).setConstant(settings_.slack_weight * scale);
   }
-  G_.setZero(rows, k);
-  h_.setZero(rows);
+  G.setZero();
+  h.setZero();
   if (has_limits_) {
     int row = 0;
     if (limits_.torque) {
-      const VectorXd bias = dynamics_.bias - contact + Mq0;
-      G_.block(row, 0, n_, r) = ML;
-      G_.block(row + n_, 0, n_, r) = -ML;
-      h_.segment(row, n_) = limits_.tau_max - bias;
-      h_.segment(row + n_, n_) = limits_.tau_max + bias;
+      bias_ = dynamics_.bias - contact_ + Mq0_;
+      G.block(row, 0, n_, r) = ML;
+      G.block(row + n_, 0, n_, r) = -ML;
+      h.segment(row, n_) = limits_.tau_max - bias_;
+      h.segment(row + n_, n_) = limits_.tau_max + bias_;
       row += 2 * n_;
     }
-    const VectorXd v_next = v + dt * qdd0_;  // at xi = 0
+    v_next_ = v + dt * qdd0_;  // at xi = 0
     for (int j = 0; j < n_; ++j) {  // velocity rows in [rad/s]
       if (std::isfinite(upper_[j])) {
-        G_.block(row, 0, 1, r) = dt * factor_.row(j);
-        G_(row, r + j) = -dt;
-        h_[row++] = upper_[j] - v_next[j];
+        G.block(row, 0, 1, r) = dt * factor.row(j);
+        G(row, r + j) = -dt;
+        h[row++] = upper_[j] - v_next_[j];
       }
     }
     for (int j = 0; j < n_; ++j) {
       if (std::isfinite(lower_[j])) {
-        G_.block(row, 0, 1, r) = -dt * factor_.row(j);
-        G_(row, r + j) = -dt;
-        h_[row++] = v_next[j] - lower_[j];
+        G.block(row, 0, 1, r) = -dt * factor.row(j);
+        G(row, r + j) = -dt;
+        h[row++] = v_next_[j] - lower_[j];
       }
     }
-    for (int j = 0; j < ns; ++j) G_(row++, r + j) = -1.0;  // s >= 0
+    for (int j = 0; j < ns; ++j) G(row++, r + j) = -1.0;  // s >= 0
   }
   const auto t_qp = std::chrono::steady_clock::now();
-  const QPStatus status = qp_.solve(P_, c_, G_, h_, x_, ns, has_limits_ ? rows - ns : -1);
+  const QPStatus status = qp_.solve(P, c, G, h, x_.head(k), ns, has_limits_ ? rows - ns : -1);
   qp_time_ = seconds_since(t_qp);
   if (status != QPStatus::kOptimal) {
     switch (status) {
@@ -439,16 +300,17 @@ TickStatus GHCTick::solve(const VectorXd& v, const VectorXd& contact) {
       default: return TickStatus::kQPNotConvex;
     }
   }
-  xi_ = x_.head(r);
-  qdd_ = qdd0_ + factor_ * xi_;
+  xi_.head(r) = x_.head(r);
+  qdd_ = qdd0_;
+  qdd_.noalias() += factor * xi_.head(r);
   return TickStatus::kOptimal;
 }
 
-void GHCTick::kinematics(const VectorXd& q, const VectorXd& v, double* out) {
+void GHCTick::kinematics(const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& v, double* out) {
   const auto t0 = std::chrono::steady_clock::now();
   q_ = q;
   v_ = v;
-  dynamics_.compute(q, v);
+  dynamics_.compute(q_, v_);
   llt_mass_.compute(dynamics_.mass_matrix);
   kinematics_ready_ = true;
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -473,7 +335,8 @@ void GHCTick::kinematics(const VectorXd& q, const VectorXd& v, double* out) {
   kinematics_time_ = seconds_since(t0);
 }
 
-TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
+TickStatus GHCTick::compute(const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& v,
+                            const Eigen::Ref<const RowMatrixXd>& alpha, double* params,
                             const double* contact_torque, double* out) {
   using clock = std::chrono::steady_clock;
   const int nt = n_tasks();
@@ -484,7 +347,7 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   } else {
     q_ = q;
     v_ = v;
-    dynamics_.compute(q, v);
+    dynamics_.compute(q_, v_);
     llt_mass_.compute(dynamics_.mass_matrix);
     t_dynamics = seconds_since(t0);
   }
@@ -492,15 +355,18 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   const auto t1 = clock::now();
   task_terms(params);
   saturate_targets();
-  velocity_bounds(q);
+  velocity_bounds();
   const double t_tasks = seconds_since(t1);
   const auto t2 = clock::now();
-  projectors(alpha);
+  generalized_projectors(jacobian_, row_start_, alpha, settings_.eps, projector_, projector_work_);
   const double t_projectors = seconds_since(t2);
   const auto t3 = clock::now();
-  const VectorXd contact =
-      contact_torque ? VectorXd(Eigen::Map<const VectorXd>(contact_torque, n_)) : VectorXd::Zero(n_);
-  const TickStatus status = solve(v, contact);
+  if (contact_torque) {
+    contact_ = Eigen::Map<const VectorXd>(contact_torque, n_);
+  } else {
+    contact_.setZero();
+  }
+  const TickStatus status = solve();
   const double t_solve = seconds_since(t3);
   double* times = out + layout_.times;
   times[0] = t_dynamics;
@@ -511,27 +377,33 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   double* stats = out + layout_.stats;
   stats[0] = qp_.iterations();
   stats[1] = 0.0;
-  stats[2] = static_cast<double>(factor_.cols());
+  stats[2] = static_cast<double>(factor_cols_);
   if (status != TickStatus::kOptimal) return status;
   const MatrixXd& M = dynamics_.mass_matrix;
-  VectorXd tau = M * qdd_ + dynamics_.bias - contact;
+  VectorXd& tau = tau_;
+  tau.noalias() = M * qdd_;
+  tau += dynamics_.bias;
+  tau -= contact_;
   if (!tau.allFinite() || !qdd_.allFinite()) return TickStatus::kNonFinite;
   if (has_limits_ && limits_.torque) {
     const double excess = (tau.cwiseAbs() - limits_.tau_max).maxCoeff();
     const double accepted = settings_.torque_tol + settings_.torque_rel_tol * limits_.tau_max.maxCoeff();
     if (excess > accepted) return TickStatus::kTorqueExcess;
     if (excess > 0.0) {  // clip the solver's excess and keep the equation of motion exact
-      const VectorXd clipped = tau.cwiseMin(limits_.tau_max).cwiseMax(-limits_.tau_max);
-      qdd_ += llt_mass_.solve(clipped - tau);
-      tau = clipped;
+      clipped_ = tau.cwiseMin(limits_.tau_max).cwiseMax(-limits_.tau_max);
+      solved_ = clipped_ - tau;
+      llt_mass_.solveInPlace(solved_);
+      qdd_ += solved_;
+      tau = clipped_;
     }
   }
   // The per-task accelerations: u_i = D_i^-1 (b_i + P_i mu) with W mu = L xi.
-  VectorXd mu;
+  VectorXd& mu = mu_;
   if (factor_is_cholesky_) {
-    mu = factor_.transpose().triangularView<Eigen::Upper>().solve(xi_);
+    mu = xi_;
+    factor_.transpose().triangularView<Eigen::Upper>().solveInPlace(mu);
   } else {
-    mu = VectorXd::Zero(n_);
+    mu.setZero();
     int col = 0;
     const VectorXd& lam = eig_.eigenvalues();
     for (int j = 0; j < n_; ++j) {
@@ -541,7 +413,8 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
   Eigen::Map<VectorXd>(out + layout_.tau, n_) = tau;
   Eigen::Map<VectorXd>(out + layout_.qdd, n_) = qdd_;
   for (int i = 0; i < nt; ++i) {
-    VectorXd ui = z_task_[i];  // u_i = D_i^-1 (b_i + P_i mu) = L_i^-T (z_i + Y_i mu)
+    VectorXd& ui = ui_;  // u_i = D_i^-1 (b_i + P_i mu) = L_i^-T (z_i + Y_i mu)
+    ui = z_task_[i];
     ui.noalias() += y_task_[i] * mu;
     task_llt_[i].matrixU().solveInPlace(ui);
     Eigen::Map<VectorXd>(out + layout_.qdd_task + i * n_, n_) = ui;
@@ -549,10 +422,12 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
         out + layout_.projectors + i * n_ * n_, n_, n_) = projector_[i];
     const int row = row_start_[i], dim = tasks_[i].dim;
     out[layout_.task_errors + i] = error_.segment(row, dim).norm();
-    out[layout_.acceleration_errors + i] =
-        (jacobian_.middleRows(row, dim) * qdd_ - target_.segment(row, dim)).norm();
+    auto row_error = row_error_.head(dim);
+    row_error.noalias() = jacobian_.middleRows(row, dim) * qdd_;
+    row_error -= target_.segment(row, dim);
+    out[layout_.acceleration_errors + i] = row_error.norm();
   }
-  const int r = static_cast<int>(factor_.cols());
+  const int r = factor_cols_;
   for (int j = 0; j < n_; ++j) {
     out[layout_.slack + j] = has_limits_ ? std::max(x_[r + j] * settings_.dt, 0.0) : 0.0;
   }
@@ -571,7 +446,8 @@ TickStatus GHCTick::compute(const VectorXd& q, const VectorXd& v, const MatrixXd
         if (tau[j] <= tol - limits_.tau_max[j]) active[count++] = n_ + j;
       }
     }
-    const VectorXd v_next = v + settings_.dt * qdd_;
+    v_next_ = v_ + settings_.dt * qdd_;
+    const VectorXd& v_next = v_next_;
     for (int j = 0; j < n_; ++j) {
       if (v_next[j] >= upper_[j] - settings_.active_tol) active[count++] = (upper_is_position_[j] ? 3 : 2) * n_ + j;
     }

@@ -8,6 +8,8 @@
 
 #include "dual_active_set.hpp"
 #include "dynamics.hpp"
+#include "projectors.hpp"
+#include "symmetric_eigen.hpp"
 #include "task_laws.hpp"
 
 namespace ghc_engine {
@@ -60,28 +62,23 @@ struct OutputLayout {
       size;
 };
 
-/// Algorithm 2 with Algorithm 1 (modified Gram-Schmidt) for every task: for task i, the rows of
-/// the tasks sorted by alpha(i, :) (descending, ties in task order, zero priorities dropped) are
-/// orthogonalised in turn; a row joins the basis when its remainder's norm exceeds `eps`, with
-/// the priority of its task as weight, and P_i = I - B^T A B. `row_start` has nt + 1 entries.
-void generalized_projectors(const MatrixXd& jacobian, const std::vector<int>& row_start,
-                            const MatrixXd& alpha, double eps, std::vector<MatrixXd>& out);
-
 class GHCTick {
  public:
   GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
           const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings);
 
   /// Computes the tick. `params` holds the tasks' targets and is updated in place (the force
-  /// integrators); `contact_torque` is J_c^T w or empty; `out` has `layout().size` entries.
-  TickStatus compute(const VectorXd& q, const VectorXd& v, const MatrixXd& alpha, double* params,
-                     const double* contact_torque, double* out);
+  /// integrators); `contact_torque` is J_c^T w or empty; `out` has `layout().size` entries. Every
+  /// buffer is sized at construction: a tick allocates nothing on the heap.
+  TickStatus compute(const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& v,
+                     const Eigen::Ref<const RowMatrixXd>& alpha, double* params, const double* contact_torque,
+                     double* out);
 
   /// Computes the dynamics and the tracked frames' kinematics of (q, v) and writes them to `out`
   /// (`kinematics_size()` entries: M row-major, h, then per frame position, rotation row-major,
   /// jacobian row-major (6 x n), jdot_v, velocity). The next `compute` at the same (q, v) reuses
   /// them: the tasks without a compiled law are evaluated in between, from these values.
-  void kinematics(const VectorXd& q, const VectorXd& v, double* out);
+  void kinematics(const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& v, double* out);
   int kinematics_size() const { return n_ * n_ + n_ + dynamics_.n_frames() * (3 + 9 + 6 * n_ + 12); }
 
   const OutputLayout& layout() const { return layout_; }
@@ -92,17 +89,18 @@ class GHCTick {
   int n_tasks() const { return static_cast<int>(tasks_.size()); }
   int solver_iterations() const { return qp_.iterations(); }
   /// The last QP solved, over [xi; s]: minimise 1/2 x^T P x + c^T x subject to G x <= h.
-  const MatrixXd& qp_cost() const { return P_; }
-  const VectorXd& qp_linear() const { return c_; }
-  const MatrixXd& qp_constraints() const { return G_; }
-  const VectorXd& qp_bounds() const { return h_; }
+  MatrixXd qp_cost() const { return P_.topLeftCorner(k_, k_); }
+  VectorXd qp_linear() const { return c_.head(k_); }
+  MatrixXd qp_constraints() const { return G_.topLeftCorner(rows_, k_); }
+  VectorXd qp_bounds() const { return h_.head(rows_); }
 
  private:
   void task_terms(double* params);
+  /// J_r M^-1 J_r^T for the stacked Jacobian's row r (the force laws' eq. 3).
+  double inverse_mass_norm(int row);
   void saturate_targets();
-  void velocity_bounds(const VectorXd& q);
-  void projectors(const MatrixXd& alpha);
-  TickStatus solve(const VectorXd& v, const VectorXd& contact);
+  void velocity_bounds();
+  TickStatus solve();
 
   Dynamics dynamics_;
   std::vector<TaskSpec> tasks_;
@@ -115,8 +113,9 @@ class GHCTick {
   std::vector<int> row_start_;
   OutputLayout layout_{};
 
-  // Per-tick work.
+  // Per-tick work, sized at construction.
   VectorXd q_, v_;
+  VectorXd contact_;  // J_c^T w, or zero
   Eigen::LLT<MatrixXd> llt_mass_;  // of M(q)
   MatrixXd jacobian_;  // (m, n) stacked
   VectorXd target_;    // (m,) xdd^d - Jdot v
@@ -127,13 +126,18 @@ class GHCTick {
   std::vector<Eigen::LLT<MatrixXd>> task_llt_;  // D_i = J_i^T J_i + w_r I = L_i L_i^T
   std::vector<MatrixXd> y_task_;                // L_i^-1 P_i
   std::vector<VectorXd> z_task_;                // L_i^-1 b_i
+  ProjectorWork projector_work_;
   MatrixXd W_, D_;
-  MatrixXd factor_;               // L, (n, r)
+  MatrixXd factor_;               // L, its first r = factor_cols_ columns used
+  int factor_cols_ = 0;
+  MatrixXd ML_;                   // M L, first r columns used
+  VectorXd Mq0_, bias_, v_next_, tau_, clipped_, mu_, ui_, column_, solved_, row_error_;
   VectorXd qdd0_, qdd_, xi_;
-  MatrixXd P_, G_;
+  MatrixXd P_, G_;                // the QP, in their leading (k_, k_) and (rows_, k_) blocks
   VectorXd c_, h_, x_;
+  int k_ = 0, rows_ = 0;
   Eigen::LLT<MatrixXd> llt_;
-  Eigen::SelfAdjointEigenSolver<MatrixXd> eig_;
+  SymmetricEigen eig_;
   bool factor_is_cholesky_ = true;
   double qp_time_ = 0.0;
   bool kinematics_ready_ = false;  // dynamics_ holds (q_, v_) from kinematics()
