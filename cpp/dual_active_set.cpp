@@ -1,5 +1,7 @@
 #include "dual_active_set.hpp"
 
+#include <Eigen/Jacobi>
+
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -19,6 +21,13 @@ inline void givens(double a, double b, double& c, double& s, double& r) {
     c = a / r;
     s = b / r;
   }
+}
+
+// Columns (j, j + 1) of `m` become (c x + s y, -s x + c y), vectorised (Eigen's plane rotation
+// with c and -s applies exactly these products and sums).
+template <class Block>
+inline void rotate_columns(Block&& m, Eigen::Index j, double c, double s) {
+  m.applyOnTheRight(j, j + 1, Eigen::JacobiRotation<double>(c, -s));
 }
 }  // namespace
 
@@ -190,12 +199,7 @@ void DualActiveSetSolver::add_constraint(Eigen::Index p) {
     if (s == 0.0) continue;
     d_[j - 1] = r;
     d_[j] = 0.0;
-    for (Eigen::Index i = 0; i < k; ++i) {
-      const double a = J_(i, j - 1);
-      const double b = J_(i, j);
-      J_(i, j - 1) = c * a + s * b;
-      J_(i, j) = -s * a + c * b;
-    }
+    rotate_columns(J_.topRows(k), j - 1, c, s);
   }
   R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
   active_[q_] = static_cast<int>(p);
@@ -226,12 +230,7 @@ void DualActiveSetSolver::drop_constraint(Eigen::Index l) {
       R_(j, col) = c * a + s * b;
       R_(j + 1, col) = -s * a + c * b;
     }
-    for (Eigen::Index i = 0; i < k; ++i) {
-      const double a = J_(i, j);
-      const double b = J_(i, j + 1);
-      J_(i, j) = c * a + s * b;
-      J_(i, j + 1) = -s * a + c * b;
-    }
+    rotate_columns(J_.topRows(k), j, c, s);
   }
 }
 

@@ -43,7 +43,7 @@ struct Settings {
   double active_tol = 1e-6;       // a bound is active within this of it
   double torque_tol = 1e-4;       // accepted excess over a torque bound [N m] ...
   double torque_rel_tol = 1e-6;   // ... plus this share of the largest bound
-  double penalty_growth = 10.0;   // growth of the slack penalty with the velocity excess
+  double penalty_growth = 100.0;  // growth of the slack penalty with the velocity excess
 };
 
 /// Status of a tick; the numbers are shared with the Python side.

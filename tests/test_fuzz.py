@@ -56,6 +56,24 @@ def test_every_combination_from_a_stretched_arm_past_its_bounds(env_id, action_m
     fuzz_episode(env_id, action_mode, parametrization, "paper", "stretched", 1.3, "alternating", 7)
 
 
+#: The two fuzzed episodes in which the limits gave way with the slack penalty's growth at 10
+#: (``benchmarks/fuzz.py``, 2,000 episodes): a stretched arm at 1.3x its velocity bounds under
+#: sign-alternating priorities, where the multipliers of a nearly infeasible set outgrew it.
+GAVE_WAY_AT_GROWTH_10 = [
+    ("ghc_gym/KukaPrioritySwitch-v1", "alpha", "full", 176553562),
+    ("ghc_gym/KukaLemniscate-v1", "alpha", "pairwise", 456558341),
+]
+
+
+@pytest.mark.parametrize(("env_id", "action_mode", "parametrization", "seed"), GAVE_WAY_AT_GROWTH_10)
+def test_the_episodes_where_the_limits_gave_way_now_hold(env_id, action_mode, parametrization, seed):
+    class Local(Counts):
+        examples = steps = braking_possible = braking_barely = braking_impossible = ended = 0
+
+    fuzz_episode(env_id, action_mode, parametrization, "real", "stretched", 1.3, "alternating", seed, Local)
+    assert Local.braking_possible > 0  # the checked branch was reached
+
+
 def test_the_fuzz_meets_states_with_and_without_braking_possible():
     """The oracle's two branches both occur on a fixed sample, so the checks above are not vacuous."""
 

@@ -521,7 +521,9 @@ class Controller(ABC):
         return assembly.quadratic_program(cost, constraints, ns, self._slack_weight(tick))
 
     def _slack_weight(self, tick: _Tick) -> float:
-        """The exact penalty of this tick: ``slack_weight * max(1, 10 e / (dt a_max))``.
+        """The exact penalty of this tick: ``slack_weight * max(1, g e / (dt a_max))``.
+
+        ``g`` is :data:`~ghc_gym.controller.constants.PENALTY_GROWTH`.
 
         ``e`` [rad/s] is the largest excess of a joint velocity over its bound. The penalty must
         outweigh the cost's pull on the velocity rows, which grows with the largest acceleration

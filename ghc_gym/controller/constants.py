@@ -16,9 +16,11 @@ TORQUE_TOL = 1e-4
 #: ... plus this share of the largest bound.
 TORQUE_REL_TOL = 1e-6
 #: Growth of the slack penalty with a velocity's excess over its bound (see
-#: ``Controller._slack_weight``): set by the fuzz of ``tests/test_fuzz.py`` (at 1 the limits
-#: gave way in 1 of ~20,000 fuzzed ticks where braking was possible, at 10 in none).
-PENALTY_GROWTH = 10.0
+#: ``Controller._slack_weight``), set by the fuzz (``benchmarks/fuzz.py``, 2,000 episodes): at 10
+#: the limits gave way in 2 of 31,358 ticks where braking was possible (from a stretched arm at
+#: 1.3x its velocity bounds; the same ticks hold with a 10x larger penalty), at 100 in none of
+#: 34,523. It acts only past a bound: a state within its bounds has the penalty ``slack_weight``.
+PENALTY_GROWTH = 100.0
 #: Below this distance [m] from the obstacle the distance task pushes straight up (its direction
 #: is undefined at the centre).
 MIN_DISTANCE = 1e-9

@@ -435,6 +435,8 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             self._after_tick()
             if unsafe is not None and unsafe()[0]:
                 break  # the step ends at the first unsafe tick (the outcome terminates it)
+        smoothness.finish_step()
+        meter.finish_step()
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()

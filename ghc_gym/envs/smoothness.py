@@ -39,6 +39,10 @@ class SmoothnessMeter:
     def __init__(self, tau_max: np.ndarray, dt: float) -> None:
         self._inverse_tau_max = 1.0 / np.asarray(tau_max, dtype=float)
         self._inverse_dt = 1.0 / dt
+        n = len(self._inverse_tau_max)
+        # The step's ticks, reduced once at the end of the step (:meth:`finish_step`).
+        self._taus = np.empty((8, n))
+        self._qaccs = np.empty((8, n))
         self.reset()
 
     def reset(self) -> None:
@@ -49,6 +53,7 @@ class SmoothnessMeter:
 
     def start_step(self) -> None:
         """Clear the sums of the step."""
+        self._count = 0
         self._rate_sq = 0.0
         self._ticks = 0
         #: The step's torque variation ``sum_k |tau_k - tau_{k-1}|_1 / tau_max`` [torque ranges].
@@ -58,14 +63,32 @@ class SmoothnessMeter:
 
     def tick(self, tau: np.ndarray, qacc: np.ndarray) -> None:
         """Add a control tick: the torque applied and the joint acceleration it produced."""
-        tau = tau * self._inverse_tau_max
-        if self._tau is not None:
-            d = tau - self._tau
-            self._rate_sq += float(d.dot(d))
-            self.variation += float(np.abs(d).sum())
-            self._ticks += 1
-            self.jerk += float(np.abs(qacc - self._qacc).sum())
-        self._tau, self._qacc = tau, qacc
+        k = self._count
+        if k == len(self._taus):  # more ticks per step than seen so far
+            self._taus = np.concatenate([self._taus, np.empty_like(self._taus)])
+            self._qaccs = np.concatenate([self._qaccs, np.empty_like(self._qaccs)])
+        self._taus[k] = tau
+        self._qaccs[k] = qacc
+        self._count = k + 1
+
+    def finish_step(self) -> None:
+        """Reduce the step's ticks to its sums (the properties and :meth:`term` read them)."""
+        k = self._count
+        if not k:
+            return
+        tau = self._taus[:k] * self._inverse_tau_max
+        qacc = self._qaccs[:k]
+        if self._tau is not None:  # the step's first tick against the previous step's last
+            d = np.diff(tau, axis=0, prepend=self._tau[None])
+            jerk = np.diff(qacc, axis=0, prepend=self._qacc[None])
+        else:
+            d = np.diff(tau, axis=0)
+            jerk = np.diff(qacc, axis=0)
+        self._rate_sq = float(np.einsum("ij,ij->", d, d))
+        self.variation = float(np.abs(d).sum())
+        self._ticks = len(d)
+        self.jerk = float(np.abs(jerk).sum())
+        self._tau, self._qacc = tau[-1].copy(), qacc[-1].copy()
 
     @property
     def torque_rate(self) -> float:
