@@ -33,8 +33,8 @@ MODELS = {
     },
     **{
         f"ppo/ghc_gym-{env}_{n}": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", n - 1)
-        for env in ("KukaPrioritySwitch-v2", "KukaLemniscate-v2")
-        for n in (2, 3)
+        for env, runs in (("KukaPrioritySwitch-v2", (2, 3)), ("KukaLemniscate-v2", (2, 3, 4, 5)))
+        for n in runs
     },
     **{
         f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
