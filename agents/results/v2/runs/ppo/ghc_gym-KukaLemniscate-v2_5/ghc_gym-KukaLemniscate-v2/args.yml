@@ -2,7 +2,7 @@
 - - - algo
     - ppo
   - - conf_file
-    - /work/main/ghc_gym/hyperparams/ppo.yml
+    - ghc_gym/hyperparams/ppo.yml
   - - device
     - cpu
   - - env
