@@ -114,7 +114,7 @@ GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_id
   D_ = MatrixXd::Zero(n_, n_);
   factor_ = MatrixXd::Zero(n_, n_);
   ML_ = MatrixXd::Zero(n_, n_);
-  for (VectorXd* x : {&Mq0_, &bias_, &v_next_, &tau_, &clipped_, &mu_, &ui_, &column_, &solved_, &qdd0_, &qdd_, &xi_}) {
+  for (VectorXd* x : {&Mq0_, &bias_, &v_next_, &tau_, &clipped_, &mu_, &ui_, &column_, &solved_, &qdd0_, &qdd_}) {
     *x = VectorXd::Zero(n_);
   }
   row_error_ = VectorXd::Zero(m_);
@@ -168,6 +168,7 @@ void GHCTick::velocity_bounds() {
 }
 
 TickStatus GHCTick::solve() {
+  qp_time_ = 0.0;  // a tick that ends before its QP reports none
   const int nt = n_tasks();
   const double w_r = settings_.regularization;
   const double w_t = settings_.torque_regularization;
@@ -300,9 +301,8 @@ TickStatus GHCTick::solve() {
       default: return TickStatus::kQPNotConvex;
     }
   }
-  xi_.head(r) = x_.head(r);
   qdd_ = qdd0_;
-  qdd_.noalias() += factor * xi_.head(r);
+  qdd_.noalias() += factor * x_.head(r);  // x = [xi; s]
   return TickStatus::kOptimal;
 }
 
@@ -400,14 +400,14 @@ TickStatus GHCTick::compute(const Eigen::Ref<const VectorXd>& q, const Eigen::Re
   // The per-task accelerations: u_i = D_i^-1 (b_i + P_i mu) with W mu = L xi.
   VectorXd& mu = mu_;
   if (factor_is_cholesky_) {
-    mu = xi_;
+    mu = x_.head(n_);  // xi (r = n)
     factor_.transpose().triangularView<Eigen::Upper>().solveInPlace(mu);
   } else {
     mu.setZero();
     int col = 0;
     const VectorXd& lam = eig_.eigenvalues();
     for (int j = 0; j < n_; ++j) {
-      if (lam[j] > rank_cut_) mu += eig_.eigenvectors().col(j) * (xi_[col++] / std::sqrt(lam[j]));
+      if (lam[j] > rank_cut_) mu += eig_.eigenvectors().col(j) * (x_[col++] / std::sqrt(lam[j]));
     }
   }
   Eigen::Map<VectorXd>(out + layout_.tau, n_) = tau;

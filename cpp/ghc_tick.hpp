@@ -132,7 +132,7 @@ class GHCTick {
   int factor_cols_ = 0;
   MatrixXd ML_;                   // M L, first r columns used
   VectorXd Mq0_, bias_, v_next_, tau_, clipped_, mu_, ui_, column_, solved_, row_error_;
-  VectorXd qdd0_, qdd_, xi_;
+  VectorXd qdd0_, qdd_;
   MatrixXd P_, G_;                // the QP, in their leading (k_, k_) and (rows_, k_) blocks
   VectorXd c_, h_, x_;
   int k_ = 0, rows_ = 0;

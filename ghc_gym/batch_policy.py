@@ -16,11 +16,21 @@ __all__ = ["BatchPolicy"]
 
 
 class BatchPolicy:
-    """Base class: implement :meth:`act`; :meth:`predict` batches and unbatches around it."""
+    """Base class: implement :meth:`act`; :meth:`predict` batches and unbatches around it.
+
+    A policy that keeps a state or honours ``deterministic`` (a trained model) overrides
+    :meth:`predict_batch` instead.
+    """
 
     def act(self, observations: np.ndarray) -> np.ndarray:
         """The actions ``(n, ...)`` for observations ``(n, obs_dim)``."""
         raise NotImplementedError
+
+    def predict_batch(
+        self, observations: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
+    ) -> tuple[np.ndarray, Any]:
+        """``(actions, state)`` for a batch ``(n, obs_dim)``; by default :meth:`act`, state unchanged."""
+        return self.act(observations), state
 
     def predict(
         self,
@@ -33,11 +43,11 @@ class BatchPolicy:
 
         Args:
             observation: one observation ``(obs_dim,)`` or a batch ``(n_envs, obs_dim)``.
-            state: returned unchanged.
-            episode_start: unused (these policies keep no state across steps).
-            deterministic: unused (the policy decides how it acts).
+            state: returned unchanged, unless :meth:`predict_batch` keeps one.
+            episode_start: passed to :meth:`predict_batch` (unused by :meth:`act`).
+            deterministic: passed to :meth:`predict_batch` (unused by :meth:`act`).
         """
         obs = np.asarray(observation, dtype=float)
         single = obs.ndim == 1
-        actions = self.act(obs[None] if single else obs)
+        actions, state = self.predict_batch(obs[None] if single else obs, state, episode_start, deterministic)
         return (actions[0] if single else actions), state

@@ -39,6 +39,7 @@ from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_s
 from ghc_gym.envs.simulation import Simulation
 from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM, SmoothnessMeter
 from ghc_gym.envs.state import capture_state, restore_state
+from ghc_gym.envs.tick_log import TickLog
 from ghc_gym.envs.validation import (
     check_bool,
     check_choice,
@@ -290,6 +291,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         self._inverse_tau_max = 1.0 / self.sim.limits.tau_max
         self.smoothness = SmoothnessMeter(self.sim.limits.tau_max, self.sim.dt)
         self.limit_meter = LimitMeter(self.sim.limits, self.sim.dt)
+        self.tick_log = TickLog(self.sim.n)
 
     # ------------------------------------------------------------------ public API
     @property
@@ -408,10 +410,8 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         data = self.sim.data
         clipped = layer.command(action, data.time)
         self._start_step()
-        smoothness = self.smoothness
-        smoothness.start_step()
-        meter = self.limit_meter
-        meter.start_step()
+        ticks = self.tick_log
+        ticks.start_step()
         sim = self.sim
         record = StepRecord()
         failure = ""
@@ -430,13 +430,13 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             failure = checked_step(tau)
             if failure:
                 break
-            smoothness.tick(tau, sim.qacc)
-            meter.tick(tau, sim.q, sim.v)
+            ticks.add(tau, sim.q, sim.v, sim.qacc)
             self._after_tick()
             if unsafe is not None and unsafe()[0]:
                 break  # the step ends at the first unsafe tick (the outcome terminates it)
-        smoothness.finish_step()
-        meter.finish_step()
+        smoothness, meter = self.smoothness, self.limit_meter
+        smoothness.add_step(ticks.tau, ticks.qacc)
+        meter.add_step(ticks.tau, ticks.q, ticks.v)
         # Targets and measurements at the time of the state returned (the last tick set them for
         # its own start): observation, reward and info all describe the same instant.
         self._refresh()

@@ -44,33 +44,11 @@ class LimitMeter:
         self._q_max = np.asarray(limits.q_max, dtype=float) + POSITION_TOLERANCE
         self._tau_sat = np.asarray(limits.tau_max, dtype=float) * (1.0 - SATURATION_TOLERANCE)
         self._dt = float(dt)
-        # The step's ticks as rows of (tau, q, v), reduced once at the end of the step.
-        self._rows = np.empty((8, 3, len(self._v_max)))
-        self.start_step()
+        none = np.empty((0, len(self._v_max)))
+        self.add_step(none, none, none)
 
-    def start_step(self) -> None:
-        """Zero the step's counts."""
-        self._count = 0
-        self.velocity_violations = 0
-        self.position_violations = 0
-        self.saturated_ticks = 0
-        self.energy = 0.0
-
-    def tick(self, tau: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
-        """Record the tick that applied ``tau`` [N m] and reached ``(q, v)``."""
-        k = self._count
-        if k == len(self._rows):  # more ticks per step than seen so far
-            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
-        row = self._rows[k]
-        row[0] = tau
-        row[1] = q
-        row[2] = v
-        self._count = k + 1
-
-    def finish_step(self) -> None:
-        """Count the step's recorded ticks (:meth:`info` reports them)."""
-        rows = self._rows[: self._count]
-        tau, q, v = rows[:, 0], rows[:, 1], rows[:, 2]
+    def add_step(self, tau: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
+        """Count the step's ticks: ``(ticks, n)`` torques applied [N m] and the ``(q, v)`` reached."""
         self.velocity_violations = int(np.count_nonzero((np.abs(v) > self._v_max).any(axis=1)))
         self.position_violations = int(np.count_nonzero(((q > self._q_max) | (q < self._q_min)).any(axis=1)))
         self.saturated_ticks = int(np.count_nonzero((np.abs(tau) >= self._tau_sat).any(axis=1)))

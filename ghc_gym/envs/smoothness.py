@@ -29,7 +29,7 @@ MAX_TORQUE_RATE_TERM = 10.0
 
 
 class SmoothnessMeter:
-    """Accumulates the torque rate and the joint jerk of the control ticks of one env step.
+    """The torque rate and the joint jerk of the control ticks of one env step (:meth:`add_step`).
 
     Args:
         tau_max: ``(n,)`` torque bounds [N m].
@@ -39,21 +39,15 @@ class SmoothnessMeter:
     def __init__(self, tau_max: np.ndarray, dt: float) -> None:
         self._inverse_tau_max = 1.0 / np.asarray(tau_max, dtype=float)
         self._inverse_dt = 1.0 / dt
-        n = len(self._inverse_tau_max)
-        # The step's ticks, reduced once at the end of the step (:meth:`finish_step`).
-        self._taus = np.empty((8, n))
-        self._qaccs = np.empty((8, n))
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous tick (a new episode) and clear the step's sums."""
         self._tau: np.ndarray | None = None
         self._qacc: np.ndarray | None = None
-        self.start_step()
+        self._clear()
 
-    def start_step(self) -> None:
-        """Clear the sums of the step."""
-        self._count = 0
+    def _clear(self) -> None:
         self._rate_sq = 0.0
         self._ticks = 0
         #: The step's torque variation ``sum_k |tau_k - tau_{k-1}|_1 / tau_max`` [torque ranges].
@@ -61,23 +55,12 @@ class SmoothnessMeter:
         #: The step's joint jerk ``sum_k |qdd_k - qdd_{k-1}|_1`` [rad/s^2].
         self.jerk = 0.0
 
-    def tick(self, tau: np.ndarray, qacc: np.ndarray) -> None:
-        """Add a control tick: the torque applied and the joint acceleration it produced."""
-        k = self._count
-        if k == len(self._taus):  # more ticks per step than seen so far
-            self._taus = np.concatenate([self._taus, np.empty_like(self._taus)])
-            self._qaccs = np.concatenate([self._qaccs, np.empty_like(self._qaccs)])
-        self._taus[k] = tau
-        self._qaccs[k] = qacc
-        self._count = k + 1
-
-    def finish_step(self) -> None:
-        """Reduce the step's ticks to its sums (the properties and :meth:`term` read them)."""
-        k = self._count
-        if not k:
+    def add_step(self, tau: np.ndarray, qacc: np.ndarray) -> None:
+        """The step's sums from its ticks: ``(ticks, n)`` torques applied and accelerations produced."""
+        self._clear()
+        if not len(tau):
             return
-        tau = self._taus[:k] * self._inverse_tau_max
-        qacc = self._qaccs[:k]
+        tau = tau * self._inverse_tau_max
         if self._tau is not None:  # the step's first tick against the previous step's last
             d = np.diff(tau, axis=0, prepend=self._tau[None])
             jerk = np.diff(qacc, axis=0, prepend=self._qacc[None])

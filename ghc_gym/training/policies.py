@@ -151,7 +151,7 @@ class RandomPolicy(BatchPolicy):
         return self.rng.uniform(low, high, shape).astype(np.float32)
 
 
-class SB3Policy:
+class SB3Policy(BatchPolicy):
     """A stable-baselines3 model of a training run (zoo or ``ghc-gym train`` layout).
 
     The run's ``VecNormalize`` statistics normalize the observation. A run trained under an
@@ -198,21 +198,13 @@ class SB3Policy:
             )
         return env
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
+    def predict_batch(
+        self, observations: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool
     ) -> tuple[np.ndarray, Any]:
-        """Return ``(action, state)`` for unnormalized observations (one or a batch)."""
-        obs = np.asarray(observation, dtype=float)
-        single = obs.ndim == 1
-        obs = obs[None] if single else obs
+        """The model's ``(actions, state)`` for unnormalized observations, normalized as in training."""
         if self.obs_rms is not None:
-            obs = self.obs_rms.normalize_obs(obs)
-        actions, state = self.model.predict(obs, state, episode_start, deterministic)
-        return (actions[0] if single else actions), state
+            observations = self.obs_rms.normalize_obs(observations)
+        return self.model.predict(observations, state, episode_start, deterministic)
 
 
 def _is_run(path: str) -> bool:

@@ -1,0 +1,55 @@
+"""The control ticks of one env step, a row each, for the meters to reduce once per step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["TickLog"]
+
+
+class TickLog:
+    """Per tick of the current step: the torque applied [N m] and the joint state it reached.
+
+    Args:
+        n: number of joints.
+    """
+
+    def __init__(self, n: int) -> None:
+        self._rows = np.empty((8, 4, n))  # grown when a step has more ticks
+        self.count = 0
+
+    def start_step(self) -> None:
+        """Forget the previous step's ticks."""
+        self.count = 0
+
+    def add(self, tau: np.ndarray, q: np.ndarray, v: np.ndarray, qacc: np.ndarray) -> None:
+        """Record a tick: ``tau`` applied, then ``q`` [rad], ``v`` [rad/s], ``qacc`` [rad/s^2]."""
+        k = self.count
+        if k == len(self._rows):
+            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
+        row = self._rows[k]
+        row[0] = tau
+        row[1] = q
+        row[2] = v
+        row[3] = qacc
+        self.count = k + 1
+
+    @property
+    def tau(self) -> np.ndarray:
+        """``(ticks, n)`` torques applied [N m]."""
+        return self._rows[: self.count, 0]
+
+    @property
+    def q(self) -> np.ndarray:
+        """``(ticks, n)`` joint positions after each tick [rad]."""
+        return self._rows[: self.count, 1]
+
+    @property
+    def v(self) -> np.ndarray:
+        """``(ticks, n)`` joint velocities after each tick [rad/s]."""
+        return self._rows[: self.count, 2]
+
+    @property
+    def qacc(self) -> np.ndarray:
+        """``(ticks, n)`` joint accelerations of each tick [rad/s^2]."""
+        return self._rows[: self.count, 3]
