@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(ghc_gym_engine LANGUAGES CXX)
+project(ghc_gym_engine LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -38,15 +38,30 @@ find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREF
              REQUIRED)
 message(STATUS "Pinocchio from ${CMEEL_PREFIX}")
 
+# DAQP (MIT; Arnström, Bemporad and Axehill, IEEE TAC 2022), a tick solver: the C sources of its
+# source release on PyPI, pinned by hash. An offline build sets FETCHCONTENT_SOURCE_DIR_DAQP to an
+# unpacked copy of that release.
+include(FetchContent)
+FetchContent_Declare(daqp
+  URL https://files.pythonhosted.org/packages/c2/5d/6ae925a74c02e68a1356a49261dc42af98fa1cda75c16428e49cb7b1f0f9/daqp-0.11.0.tar.gz
+  URL_HASH SHA256=2f27baf18d2acca14186498e651b34e0bed455627e777d3fd8ba655e7e40f920
+  DOWNLOAD_EXTRACT_TIMESTAMP TRUE)
+FetchContent_MakeAvailable(daqp)  # the release has no top-level CMakeLists.txt: this only unpacks it
+file(GLOB DAQP_SOURCES "${daqp_SOURCE_DIR}/csrc/src/*.c")
+add_library(daqp_c STATIC ${DAQP_SOURCES})
+target_include_directories(daqp_c PUBLIC "${daqp_SOURCE_DIR}/csrc/include")
+set_target_properties(daqp_c PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
+target_compile_options(daqp_c PRIVATE -O3 -w)
+
 nanobind_add_module(_engine NB_STATIC NOMINSIZE
   cpp/bindings.cpp cpp/ghc_tick.cpp cpp/task_terms.cpp cpp/projectors.cpp cpp/symmetric_eigen.cpp
-  cpp/dual_active_set.cpp cpp/dynamics.cpp cpp/solver_comparison.cpp)
+  cpp/dual_active_set.cpp cpp/daqp_solver.cpp cpp/qp_solvers.cpp cpp/dynamics.cpp cpp/solver_comparison.cpp)
 target_include_directories(_engine SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 # The definitions Pinocchio's CMake package exports (boost's variant needs the larger MPL limits).
 target_compile_definitions(_engine PRIVATE
   BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30 BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS
   PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION EIGEN_MPL2_ONLY)
-target_link_libraries(_engine PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}" "${EIQUADPROG_LIBRARY}")
+target_link_libraries(_engine PRIVATE daqp_c "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}" "${EIQUADPROG_LIBRARY}")
 # At run time the libraries come from the installed `pin` wheel: ghc_gym imports pinocchio
 # before this module (the loader then reuses the loaded libraries); the relative run path finds
 # them in a plain site-packages install too.

@@ -10,9 +10,10 @@ QP the tick solved (``CompiledEngine.last_problem``: minimise 1/2 x'Px + c'x sub
   bound rows);
 * ``eiquadprog``: the stack-of-tasks' Goldfarb-Idnani solver (``EiquadprogFast``, the one TSID
   uses), linked from its package, timed in C++ in the same call;
-* ``daqp``: the dual active-set solver of Arnström et al., from its Python package, timed by its
-  own C clock (``info["setup_time"] + info["solve_time"]``: its setup factorises P, which the
-  other two do inside their solve).
+* ``daqp``: the dual active-set solver of Arnström et al., built into the engine from its pinned
+  source release, called as the tick calls it (``solver="daqp"``: the problem copied into its
+  dense row-major layout, then ``daqp_quadprog``, which sets up, factorises P, solves and frees
+  its workspace), timed in C++ in the same call.
 
 Reported: time per solve (median, p99) by number of active limit rows (torque and velocity rows;
 the slacks' own bounds not counted), failures (a status other
@@ -20,7 +21,10 @@ than optimal), and agreement with the own solver (largest difference of the solu
 difference of the objectives). The rule: keep the own solver only if it is at least 20 % faster
 in median and in p99 than the best library, with no failures; otherwise use the library.
 
-    python benchmarks/solvers.py [--steps 100] [--episodes 2] [--repeats 5] [--out FILE]
+Then, in the tick: random-action control ticks per second of every env with ``solver=
+"dual_active_set"`` and ``solver="daqp"``, alternated in rounds (``--tick-rounds``).
+
+    python benchmarks/solvers.py [--steps 100] [--episodes 2] [--repeats 5] [--tick-rounds 3] [--out FILE]
 """
 
 from __future__ import annotations
@@ -44,6 +48,10 @@ from ghc_gym.envs.registration import ENV_CLASSES
 from ghc_gym.machine import machine_info
 
 BUCKETS = ((0, 0), (1, 2), (3, 5), (6, 10**6))
+#: The own solver first; the two libraries after it.
+SOLVERS = ("dual_active_set", "daqp", "eiquadprog")
+#: The solvers the compiled tick can run (``solver=`` of every env).
+TICK_SOLVERS = ("dual_active_set", "daqp")
 #: The own solver is kept only if it beats the best library by this share in median and p99.
 KEEP_MARGIN = 0.20
 
@@ -99,30 +107,50 @@ def record(steps: int, episodes: int, seed: int) -> list[dict]:
 
 
 def solve_all(problems: list[dict], repeats: int) -> dict[str, list[dict]]:
-    """Every problem by every solver: status, time [s], active constraints, solution."""
-    try:
-        import daqp
-    except ImportError:  # pragma: no cover - an optional extra
-        daqp = None
-    results: dict[str, list[dict]] = {"dual_active_set": [], "eiquadprog": []}
-    if daqp is not None:
-        results["daqp"] = []
+    """Every problem by every solver, timed in C++: status, time [s], solution."""
+    results: dict[str, list[dict]] = {name: [] for name in SOLVERS}
     for p in problems:
-        for name in ("dual_active_set", "eiquadprog"):
+        for name in SOLVERS:
             status, x, seconds, n_active, iterations = _engine.solve_recorded(
                 name, p["P"], p["c"], p["G"], p["h"], p["tail"], p["tail_row"], repeats
             )
             results[name].append({"ok": status == 0, "s": seconds, "x": x})
-        if daqp is not None:
-            times = []
-            for _ in range(repeats):
-                x, _, flag, info = daqp.solve(p["P"], p["c"], p["G"], p["h"])
-                times.append(info["solve_time"])
-            active = int(np.sum(p["G"] @ x >= p["h"] - 1e-9)) if p["h"].size else 0
-            results["daqp"].append(
-                {"ok": flag in (1, 2), "s": float(np.median(times)), "active": active, "x": x}
-            )
     return results
+
+
+def tick_rates(steps: int, rounds: int, seed: int) -> list[dict]:
+    """Random-action control ticks per second of every env with each tick solver, alternated.
+
+    Both solvers run in every round, one after the other on the same env and actions; the median
+    over the rounds is kept, and the ratio daqp / own is taken per round (the two measured side by
+    side) before its median.
+    """
+    rows = []
+    for env_id in sorted(ENV_CLASSES):
+        rates: dict[str, list[float]] = {name: [] for name in TICK_SOLVERS}
+        for _ in range(rounds):
+            for name in TICK_SOLVERS:
+                env = gym.make(env_id, solver=name)
+                substeps = env.unwrapped.control_substeps
+                env.reset(seed=seed)
+                env.action_space.seed(seed)
+                actions = [env.action_space.sample() for _ in range(steps)]
+                start = time.perf_counter()
+                for action in actions:
+                    _, _, terminated, truncated, _ = env.step(action)
+                    if terminated or truncated:
+                        env.reset()
+                rates[name].append(steps * substeps / (time.perf_counter() - start))
+                env.close()
+        own, daqp = (np.array(rates[name]) for name in TICK_SOLVERS)
+        rows.append(
+            {
+                "env": env_id,
+                **{f"{name}_ticks_per_s": float(np.median(rates[name])) for name in TICK_SOLVERS},
+                "daqp_over_own": float(np.median(daqp / own)),
+            }
+        )
+    return rows
 
 
 def objective(p: dict, x: np.ndarray) -> float:
@@ -201,6 +229,12 @@ def main() -> None:
         "--max-problems", type=int, default=6000, help="an even subsample of at most this many"
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--tick-steps", type=int, default=150, help="env steps per env and round in the tick part"
+    )
+    parser.add_argument(
+        "--tick-rounds", type=int, default=3, help="alternating rounds of the tick part (0: none)"
+    )
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "solvers.json")
     args = parser.parse_args()
     start = time.perf_counter()
@@ -224,6 +258,17 @@ def main() -> None:
                 f"max relative objective difference {t['max_relative_objective_difference']:.2e}"
             )
     print(summary["decision"])
+    ticks = tick_rates(args.tick_steps, args.tick_rounds, args.seed) if args.tick_rounds > 0 else []
+    if ticks:
+        print(
+            f"\nIn the tick: random-action control ticks/s, median of {args.tick_rounds} alternating rounds"
+        )
+        print(f"{'env':36} {'dual_active_set':>16} {'daqp':>10} {'daqp/own':>9}")
+        for r in ticks:
+            print(
+                f"{r['env']:36} {r['dual_active_set_ticks_per_s']:16,.0f} {r['daqp_ticks_per_s']:10,.0f} "
+                f"{r['daqp_over_own']:9.3f}"
+            )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(
         json.dumps(
@@ -232,6 +277,7 @@ def main() -> None:
                 "settings": vars(args) | {"out": str(args.out)},
                 "problems": len(problems),
                 **summary,
+                "in_the_tick": ticks,
                 "machine": machine_info(("numpy", "eiquadprog", "daqp", "pin")),
                 "wall_time_s": time.perf_counter() - start,
             },

@@ -8,6 +8,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "ghc_tick.hpp"
+#include "qp_solver.hpp"
 #include "solver_comparison.hpp"
 
 namespace nb = nanobind;
@@ -32,7 +33,7 @@ Eigen::Map<const Eigen::VectorXd> view(const Vector& a) {
 GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& frame_ids,
                    const std::vector<ghc_engine::TaskLaw>& laws, bool has_limits, Vector q_min, Vector q_max,
                    Vector v_max, Vector tau_max, Vector braking_acceleration,
-                   std::tuple<bool, bool, bool> enabled, std::vector<double> settings) {
+                   std::tuple<bool, bool, bool> enabled, std::vector<double> settings, const std::string& solver) {
   ghc_engine::LimitSpec limits;
   if (has_limits) {
     limits.q_min = to_vector(q_min);
@@ -56,7 +57,7 @@ GHCTick* make_tick(GHCTick* self, nb::bytes model_text, const std::vector<int>& 
   s.torque_rel_tol = settings[9];
   s.penalty_growth = settings[10];
   return new (self) GHCTick(std::string(model_text.c_str(), model_text.size()), frame_ids, laws, has_limits,
-                            std::move(limits), s);
+                            std::move(limits), s, ghc_engine::make_qp_solver(solver));
 }
 
 }  // namespace
@@ -102,8 +103,9 @@ NB_MODULE(_engine, m) {
         return std::make_tuple(r.status, Eigen::VectorXd(r.x), r.seconds, r.n_active, r.iterations);
       },
       "solver"_a, "P"_a, "c"_a, "G"_a, "h"_a, "diagonal_tail"_a, "tail_bounds_row"_a, "repeats"_a,
-      "A recorded QP (minimise 1/2 x'Px + c'x, Gx <= h) solved by 'dual_active_set' or 'eiquadprog', "
+      "A recorded QP (minimise 1/2 x'Px + c'x, Gx <= h) solved by 'dual_active_set', 'daqp' or 'eiquadprog', "
       "timed in C++: (status, x, median seconds over the repeats, active constraints, iterations).");
+  m.def("qp_solver_names", &ghc_engine::qp_solver_names, "The compiled QP solvers, the default first.");
   using namespace ghc_engine;
   nb::class_<ForceGains>(m, "ForceGains", "The PI force law of eq. 3 (ForceTask's gains).")
       .def(nb::init<>())
@@ -157,7 +159,8 @@ NB_MODULE(_engine, m) {
       .def_rw("dim", &ExternalLaw::dim);
   nb::class_<GHCTick>(m, "GHCTick")
       .def("__init__", &make_tick, "model_text"_a, "frame_ids"_a, "laws"_a, "has_limits"_a, "q_min"_a,
-           "q_max"_a, "v_max"_a, "tau_max"_a, "braking_acceleration"_a, "enabled"_a, "settings"_a)
+           "q_max"_a, "v_max"_a, "tau_max"_a, "braking_acceleration"_a, "enabled"_a, "settings"_a,
+           "solver"_a = "dual_active_set")
       .def(
           "compute",
           [](GHCTick& self, Vector q, Vector v, Matrix alpha, MutableVector params, nb::object contact,

@@ -5,21 +5,18 @@
 
 #include <Eigen/Dense>
 
-namespace ghc_engine {
+#include "qp_solver.hpp"
 
-enum class QPStatus : int { kOptimal = 0, kInfeasible = 1, kMaxIterations = 2, kNotConvex = 3 };
+namespace ghc_engine {
 
 /// minimise 1/2 x^T P x + c^T x subject to G x <= h, for a symmetric positive definite P.
 ///
 /// The work buffers have a capacity (`reserve`): a problem within it is solved without a heap
 /// allocation; a larger one grows them first.
-class DualActiveSetSolver {
+class DualActiveSetSolver final : public QPSolver {
  public:
-  using ConstMatrixRef = Eigen::Ref<const Eigen::MatrixXd>;
-  using ConstVectorRef = Eigen::Ref<const Eigen::VectorXd>;
-
   /// Sizes the work buffers for up to `variables` unknowns and `constraints` rows.
-  void reserve(Eigen::Index variables, Eigen::Index constraints);
+  void reserve(Eigen::Index variables, Eigen::Index constraints) override;
 
   /// Solves the problem; `x` (k entries) receives the solution. `G` is (m, k), `h` (m,). The last
   /// `diagonal_tail` variables must have a diagonal block of P, uncoupled from the others (the
@@ -28,11 +25,10 @@ class DualActiveSetSolver {
   /// (row j is -e_j); the solver then starts with them active when that is the reduced optimum.
   QPStatus solve(const ConstMatrixRef& P, const ConstVectorRef& c, const ConstMatrixRef& G,
                  const ConstVectorRef& h, Eigen::Ref<Eigen::VectorXd> x, Eigen::Index diagonal_tail = 0,
-                 Eigen::Index tail_bounds_row = -1);
+                 Eigen::Index tail_bounds_row = -1) override;
 
-  int iterations() const { return iterations_; }
-  /// Number of constraints active at the solution.
-  int n_active() const { return q_; }
+  int iterations() const override { return iterations_; }
+  int n_active() const override { return q_; }
   /// Largest number of iterations (constraint additions and drops) before giving up, per
   /// constraint and variable.
   int max_iterations_factor = 10;

@@ -1,5 +1,7 @@
 #include "ghc_tick.hpp"
 
+#include "dual_active_set.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,11 +21,13 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
-                 const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings)
+                 const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings,
+                 std::unique_ptr<QPSolver> solver)
     : dynamics_(model_text, frame_ids),
       has_limits_(has_limits),
       limits_(std::move(limits)),
-      settings_(settings) {
+      settings_(settings),
+      qp_(solver ? std::move(solver) : std::make_unique<DualActiveSetSolver>()) {
   n_ = dynamics_.nv();
   if (laws.empty()) throw std::invalid_argument("tasks must name at least one task");
   m_ = 0;
@@ -128,7 +132,7 @@ GHCTick::GHCTick(const std::string& model_text, const std::vector<int>& frame_id
   x_ = VectorXd::Zero(k_max);
   G_ = MatrixXd::Zero(rows_max, k_max);
   h_ = VectorXd::Zero(rows_max);
-  qp_.reserve(k_max, rows_max);
+  qp_->reserve(k_max, rows_max);
 }
 
 void GHCTick::saturate_targets() {
@@ -292,7 +296,7 @@ TickStatus GHCTick::solve() {
     for (int j = 0; j < ns; ++j) G(row++, r + j) = -1.0;  // s >= 0
   }
   const auto t_qp = std::chrono::steady_clock::now();
-  const QPStatus status = qp_.solve(P, c, G, h, x_.head(k), ns, has_limits_ ? rows - ns : -1);
+  const QPStatus status = qp_->solve(P, c, G, h, x_.head(k), ns, has_limits_ ? rows - ns : -1);
   qp_time_ = seconds_since(t_qp);
   if (status != QPStatus::kOptimal) {
     switch (status) {
@@ -375,7 +379,7 @@ TickStatus GHCTick::compute(const Eigen::Ref<const VectorXd>& q, const Eigen::Re
   times[3] = t_solve - qp_time_;  // the elimination and the QP's assembly
   times[4] = qp_time_;
   double* stats = out + layout_.stats;
-  stats[0] = qp_.iterations();
+  stats[0] = qp_->iterations();
   stats[1] = 0.0;
   stats[2] = static_cast<double>(factor_cols_);
   if (status != TickStatus::kOptimal) return status;

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "dual_active_set.hpp"
 #include "dynamics.hpp"
 #include "projectors.hpp"
+#include "qp_solver.hpp"
 #include "symmetric_eigen.hpp"
 #include "task_laws.hpp"
 
@@ -64,8 +64,11 @@ struct OutputLayout {
 
 class GHCTick {
  public:
+  /// `solver` solves the tick's QP (null: the own `DualActiveSetSolver`); the tick reserves its
+  /// buffers for the largest problem.
   GHCTick(const std::string& model_text, const std::vector<int>& frame_ids,
-          const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings);
+          const std::vector<TaskLaw>& laws, bool has_limits, LimitSpec limits, Settings settings,
+          std::unique_ptr<QPSolver> solver = nullptr);
 
   /// Computes the tick. `params` holds the tasks' targets and is updated in place (the force
   /// integrators); `contact_torque` is J_c^T w or empty; `out` has `layout().size` entries. Every
@@ -87,7 +90,7 @@ class GHCTick {
   int n_params() const { return n_params_; }
   int nv() const { return n_; }
   int n_tasks() const { return static_cast<int>(tasks_.size()); }
-  int solver_iterations() const { return qp_.iterations(); }
+  int solver_iterations() const { return qp_->iterations(); }
   /// The last QP solved, over [xi; s]: minimise 1/2 x^T P x + c^T x subject to G x <= h.
   MatrixXd qp_cost() const { return P_.topLeftCorner(k_, k_); }
   VectorXd qp_linear() const { return c_.head(k_); }
@@ -143,7 +146,7 @@ class GHCTick {
   bool kinematics_ready_ = false;  // dynamics_ holds (q_, v_) from kinematics()
   double kinematics_time_ = 0.0;
   double rank_cut_ = 0.0;
-  DualActiveSetSolver qp_;
+  std::unique_ptr<QPSolver> qp_;
 };
 
 }  // namespace ghc_engine

@@ -1,4 +1,4 @@
-// Recorded QPs of the tick solved again by the engine's own solver and by eiquadprog (the
+// Recorded QPs of the tick solved again by a tick solver (the own one, DAQP) or by eiquadprog (the
 // Goldfarb-Idnani solver of the stack-of-tasks, linked from its package), timed inside C++.
 #include "solver_comparison.hpp"
 
@@ -9,7 +9,7 @@
 
 #include <eiquadprog/eiquadprog-fast.hpp>
 
-#include "dual_active_set.hpp"
+#include "qp_solver.hpp"
 
 namespace ghc_engine {
 
@@ -31,16 +31,17 @@ RecordedSolve solve_recorded(const std::string& solver, const MatrixXd& P, const
   out.x = VectorXd::Zero(k);
   std::vector<double> times(repeats);
   using clock = std::chrono::steady_clock;
-  if (solver == "dual_active_set") {
-    DualActiveSetSolver qp;
+  if (solver != "eiquadprog") {  // a tick solver, as the tick calls it (buffers reserved first)
+    const std::unique_ptr<QPSolver> qp = make_qp_solver(solver);
+    qp->reserve(k, m);
     for (int r = 0; r < repeats; ++r) {
       const auto t0 = clock::now();
-      const QPStatus status = qp.solve(P, c, G, h, out.x, diagonal_tail, tail_bounds_row);
+      const QPStatus status = qp->solve(P, c, G, h, out.x, diagonal_tail, tail_bounds_row);
       times[r] = std::chrono::duration<double>(clock::now() - t0).count();
       out.status = static_cast<int>(status);
     }
-    out.n_active = qp.n_active();
-    out.iterations = qp.iterations();
+    out.n_active = qp->n_active();
+    out.iterations = qp->iterations();
   } else if (solver == "eiquadprog") {
     // minimise 1/2 x^T P x + c^T x subject to -G x + h >= 0, no equalities.
     eiquadprog::solvers::EiquadprogFast qp;
@@ -55,8 +56,6 @@ RecordedSolve solve_recorded(const std::string& solver, const MatrixXd& P, const
     }
     out.n_active = static_cast<int>(qp.getActiveSetSize());
     out.iterations = qp.getIteratios();
-  } else {
-    throw std::invalid_argument("solver must be 'dual_active_set' or 'eiquadprog'");
   }
   out.seconds = median(times);
   return out;

@@ -17,8 +17,8 @@ struct RecordedSolve {
   int iterations = 0;
 };
 
-/// minimise 1/2 x^T P x + c^T x subject to G x <= h with `solver` ("dual_active_set" or
-/// "eiquadprog"), `repeats` times from a cold start; `diagonal_tail` and `tail_bounds_row` as the
+/// minimise 1/2 x^T P x + c^T x subject to G x <= h with `solver` ("dual_active_set",
+/// "daqp" or "eiquadprog"), `repeats` times from a cold start; `diagonal_tail` and `tail_bounds_row` as the
 /// tick passes them to the own solver (eiquadprog takes the rows as they are).
 RecordedSolve solve_recorded(const std::string& solver, const MatrixXd& P, const VectorXd& c, const MatrixXd& G,
                              const VectorXd& h, int diagonal_tail, int tail_bounds_row, int repeats);

@@ -327,7 +327,11 @@ def test_solvers_agree(rng):
     names = [s for s in ("piqp", "daqp", "quadprog", "proxqp") if s in available_solvers()]
     assert "piqp" in names
     base = controller("ghc", preset="paper")
-    others = {s: controller("ghc", preset="paper", solver=s, tasks=base.tasks) for s in names}
+    # The qpsolvers backends on eq. 13 as it stands (the reference engine; "daqp" alone would run
+    # on the compiled engine).
+    others = {
+        s: controller("ghc", preset="paper", solver=s, tasks=base.tasks, engine="reference") for s in names
+    }
     from ghc_gym.controller import next_velocity_bounds
 
     for k, (q, v) in enumerate(states(base, rng, 8, v_scale=0.6)):
@@ -346,7 +350,7 @@ def test_repeated_solves_without_limits_agree_across_solvers(name, rng):
     """Consecutive ticks with no inequality rows (only the equation of motion)."""
     names = [s for s in ("daqp", "quadprog", "proxqp") if s in available_solvers()]
     base = controller(name, limits=False)
-    others = [controller(name, limits=False, solver=s, tasks=base.tasks) for s in names]
+    others = [controller(name, limits=False, solver=s, tasks=base.tasks, engine="reference") for s in names]
     for k, (q, v) in enumerate(states(base, rng, 6)):
         alpha = alpha_of(ORDERS[k % 6])
         ref = base.compute(q, v, alpha).tau

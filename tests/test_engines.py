@@ -89,13 +89,15 @@ def random_alpha(rng, nt, style):
     return alpha
 
 
-def pair(tasks_for, preset, limits, **kwargs):
+def pair(tasks_for, preset, limits, compiled_solver=None, **kwargs):
     """The same description on both engines (separate task objects, equal targets)."""
     model = SPEC.robot_model(preset)
     lim = SPEC.limits(preset) if limits else None
     if limits == "no_torque":
         lim = lim.replace(torque=False)
-    compiled = make_controller("ghc", model, tasks_for(), lim, engine="compiled", **kwargs)
+    compiled = make_controller(
+        "ghc", model, tasks_for(), lim, engine="compiled", solver=compiled_solver, **kwargs
+    )
     reference = make_controller(
         "ghc", SPEC.robot_model(preset), tasks_for(), lim, engine="reference", solver="quadprog", **kwargs
     )
@@ -127,7 +129,7 @@ DRAWS = {
 }
 
 
-def problem(seed, kind, preset, limits, style, v_scale, contact, far):
+def problem(seed, kind, preset, limits, style, v_scale, contact, far, compiled_solver=None):
     """The controllers (both engines) and the inputs of one random problem."""
     rng = np.random.default_rng(seed)
     state = rng.bit_generator.state
@@ -139,7 +141,7 @@ def problem(seed, kind, preset, limits, style, v_scale, contact, far):
             position.set_target(position.target * 1e3)
         return out
 
-    compiled, reference = pair(tasks, preset, limits)
+    compiled, reference = pair(tasks, preset, limits, compiled_solver)
     nt = compiled.n_tasks
     q = rng.uniform(-0.9, 0.9, 7) * SPEC.q_limit
     v = rng.uniform(-1, 1, 7) * v_scale * SPEC.limits(preset).v_max  # up to 30 % past the bounds
@@ -172,6 +174,26 @@ def test_compiled_equals_reference_on_random_problems(
         for a, b in ((tc, tr), (getattr(tc, "force", None), getattr(tr, "force", None))):
             if a is not None and hasattr(a, "integral"):
                 assert a.integral == pytest.approx(b.integral, abs=1e-12)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), **{name: st.sampled_from(values) for name, values in DRAWS.items()})
+def test_compiled_engine_with_daqp_equals_reference_on_random_problems(
+    seed, kind, preset, limits, style, v_scale, contact, far
+):
+    """The tick with DAQP as its solver: the same optimum as the reference engine, at the same
+    bound (both exact active-set methods; the largest difference seen over 400 draws: 8e-10 N m)."""
+    compiled, reference, inputs = problem(seed, kind, preset, limits, style, v_scale, contact, far, "daqp")
+    assert compiled.solver == "daqp" and compiled.engine == "compiled"
+    try:
+        out_r = reference.compute(*inputs)
+    except QPSolveError:
+        with pytest.raises(QPSolveError, match="daqp"):
+            compiled.compute(*inputs)
+        return
+    out_c = compiled.compute(*inputs)
+    assert out_c.diagnostics.solver == "daqp"
+    assert_same(out_c, out_r)
 
 
 def _rng(state):
@@ -315,7 +337,7 @@ def test_auto_engine_and_reasons():
     assert custom.engine == "compiled" and custom.engine_reason == ""  # its terms run in Python
     with pytest.raises(ValueError, match="engine='compiled'.*'piqp'"):
         make_controller("ghc", model, tasks(), lim, engine="compiled", solver="piqp")
-    with pytest.raises(ValueError, match="takes no options.*max_iter"):
+    with pytest.raises(ValueError, match="take no options.*max_iter"):
         make_controller("ghc", model, tasks(), lim, engine="compiled", solver_options={"max_iter": 3})
     with pytest.raises(ValueError, match="engine must be one of"):
         make_controller("ghc", model, tasks(), lim, engine="fast")
@@ -338,6 +360,41 @@ def test_compiled_controller_pickles_and_continues_identically():
         a, b = ctrl.compute(q, v, alpha), clone.compute(q, v, alpha)
         np.testing.assert_array_equal(a.tau, b.tau)
         assert ctrl.tasks[0].integral == clone.tasks[0].integral != 0.0
+
+
+def test_compiled_solvers_are_the_engines_and_pickle():
+    from ghc_gym.controller import COMPILED_SOLVER, COMPILED_SOLVERS
+
+    assert tuple(_engine.qp_solver_names()) == COMPILED_SOLVERS and COMPILED_SOLVERS[0] == COMPILED_SOLVER
+    model, lim = SPEC.robot_model("real"), SPEC.limits("real")
+    tasks = task_set("position", np.random.default_rng(3))
+    ctrl = make_controller("ghc", model, tasks, lim, solver="daqp")  # auto: the compiled engine runs daqp
+    assert (ctrl.engine, ctrl.solver) == ("compiled", "daqp")
+    q, v, alpha = SPEC.home, np.full(7, 0.2), parse_hierarchy("1>2>3", 3)
+    first = ctrl.compute(q, v, alpha)
+    clone = pickle.loads(pickle.dumps(ctrl))
+    assert (clone.engine, clone.solver) == ("compiled", "daqp")
+    np.testing.assert_array_equal(clone.compute(q, v, alpha).tau, first.tau)
+    with pytest.raises(ValueError, match="solvers are"):
+        make_controller(
+            "ghc",
+            model,
+            task_set("position", np.random.default_rng(3)),
+            lim,
+            engine="compiled",
+            solver="osqp",
+        )
+    with pytest.raises(ValueError, match="solver must be"):
+        _engine.GHCTick(
+            model.model.saveToString().encode(),
+            [0],
+            [],
+            False,
+            *(np.zeros(0),) * 5,
+            (True,) * 3,
+            [0.0] * 11,
+            "osqp",
+        )
 
 
 ENV_IDS = [
@@ -375,6 +432,33 @@ def test_closed_loop_runs_agree_between_engines(env_id):
     compiled, reference = runs
     assert compiled.shape == reference.shape and len(compiled) == 500
     np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("env_id", ["ghc_gym/KukaObstacle-v2", "ghc_gym/KukaCrossing-v1"])
+def test_closed_loop_runs_agree_between_the_compiled_solvers(env_id):
+    """200 steps of a learning env (0.1 s decisions, 250 Hz ticks) with each compiled solver, the
+    same seeded random actions: q within 1e-6 rad (the solvers' optima agree to ~1e-12)."""
+    import gymnasium as gym
+
+    import ghc_gym  # noqa: F401 - registers the envs
+
+    runs = []
+    for solver in ("dual_active_set", "daqp"):
+        env = gym.make(env_id, solver=solver).unwrapped
+        assert env.controller.solver == solver
+        env.reset(seed=2)
+        env.action_space.seed(2)
+        qs = []
+        for _ in range(200):
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            assert not info["fallback"]
+            qs.append(env.sim.q.copy())
+            if terminated or truncated:
+                break
+        runs.append(np.array(qs))
+    own, daqp = runs
+    assert own.shape == daqp.shape and len(own) > 50
+    np.testing.assert_allclose(daqp, own, rtol=0, atol=1e-6)
 
 
 def test_changed_gains_reach_the_compiled_engine():

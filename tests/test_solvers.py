@@ -1,5 +1,6 @@
 """The compiled tick's own QP solver against eiquadprog (the maintained Goldfarb-Idnani solver,
-linked from its package) and daqp, on QPs recorded from closed-loop env ticks: the same optimum."""
+linked from its package) and DAQP (built into the engine, the tick's other solver), on QPs recorded
+from closed-loop env ticks: the same optimum."""
 
 import gymnasium as gym
 import numpy as np
@@ -30,9 +31,7 @@ def recorded(env_id, preset, steps=30, seed=0):
 
 @pytest.mark.parametrize("env_id", ["ghc_gym/KukaObstacle-v1", "ghc_gym/KukaForce-v1"])
 @pytest.mark.parametrize("preset", ["paper", "real"])
-def test_the_own_solver_and_eiquadprog_agree_on_recorded_ticks(env_id, preset):
-    import daqp
-
+def test_the_own_solver_eiquadprog_and_daqp_agree_on_recorded_ticks(env_id, preset):
     problems, n = recorded(env_id, preset)
     active_seen = 0
     for qp in problems[::3]:
@@ -44,9 +43,11 @@ def test_the_own_solver_and_eiquadprog_agree_on_recorded_ticks(env_id, preset):
         # amplified by the conditioning (P's eigenvalues span ~1e-2 to ~1e8 with the slack rows).
         scale = max(1.0, np.abs(own[1]).max())
         np.testing.assert_allclose(lib[1], own[1], atol=1e-8 * scale)
-        x, _, flag, _ = daqp.solve(qp.P, qp.q, qp.G, qp.h)
-        assert flag in (1, 2)
-        np.testing.assert_allclose(x, own[1], atol=1e-6 * scale)  # daqp's tolerances: primal 1e-6
+        # DAQP as the tick calls it: an exact active-set optimum too (largest difference seen over
+        # 6,000 recorded QPs: 3e-12).
+        daqp = _engine.solve_recorded("daqp", qp.P, qp.q, qp.G, qp.h, n, m - n, 1)
+        assert daqp[0] == 0
+        np.testing.assert_allclose(daqp[1], own[1], atol=1e-8 * scale)
         active_seen += own[3] > n  # more than the slacks' bounds
     assert active_seen > 0 or preset == "real"  # the paper's limits bind on these envs
 
@@ -58,5 +59,5 @@ def test_solve_recorded_refuses_what_it_cannot_solve():
         _engine.solve_recorded("eiquadprog", np.eye(2), np.zeros(3), np.zeros((0, 2)), np.zeros(0), 0, -1, 1)
     # An infeasible problem: x <= -1 and -x <= -1 (x >= 1).
     G, h = np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0])
-    for name in ("dual_active_set", "eiquadprog"):
+    for name in ("dual_active_set", "daqp", "eiquadprog"):
         assert _engine.solve_recorded(name, np.eye(1), np.zeros(1), G, h, 0, -1, 1)[0] != 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ghc_gym.controller.base import ENGINES, ControlDiagnostics, Controller, ControlOutput
-from ghc_gym.controller.compiled import COMPILED_SOLVER
+from ghc_gym.controller.compiled import COMPILED_SOLVER, COMPILED_SOLVERS
 from ghc_gym.controller.errors import ControllerError, QPSolveError
 from ghc_gym.controller.ghc import GHCController
 from ghc_gym.controller.hqp import HQPController
@@ -69,6 +69,7 @@ def make_controller(name: str, *args: Any, **kwargs: Any) -> Controller:
 
 __all__ = [
     "COMPILED_SOLVER",
+    "COMPILED_SOLVERS",
     "CONTROLLERS",
     "DEFAULT_EPS",
     "DEFAULT_SOLVER",

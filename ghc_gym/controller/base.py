@@ -151,9 +151,10 @@ class Controller(ABC):
         tasks: the tasks, in the order of the priority matrix's rows and columns.
         limits: joint limits, or None for none (only the equation of motion).
         dt: control period [s], used by the velocity rows and integrating tasks.
-        solver: the QP solver: on the compiled engine ``"dual_active_set"`` (its own), on the
-            reference engine any qpsolvers backend name; None for the engine's default
-            (``"dual_active_set"``, resp. ``"piqp"``).
+        solver: the QP solver: on the compiled engine ``"dual_active_set"`` (its own) or
+            ``"daqp"`` (DAQP built into it), on the reference engine any qpsolvers backend name;
+            None for the engine's default (``"dual_active_set"``, resp. ``"piqp"``). With
+            ``engine="auto"``, ``"daqp"`` runs on the compiled engine.
         regularization: ``w_r`` (paper: 0.01), see the module docstring.
         torque_regularization: weight of ``||tau - tau_0||^2``; None uses ``regularization``. With
             0 the GHC cost separates per task, so lower tasks cannot affect higher ones at all.
@@ -169,8 +170,8 @@ class Controller(ABC):
             is above what the tasks ask in operation here (a 1.5 m error asks 45 m/s^2, a
             posture 2 rad away 60 rad/s^2 per joint).
         solver_options: settings of the reference engine's backend, checked against it here
-            (:func:`~ghc_gym.controller.qp.check_solver_options`); the compiled engine's solver
-            takes none.
+            (:func:`~ghc_gym.controller.qp.check_solver_options`); the compiled engine's solvers
+            take none.
         engine: ``"auto"`` (the compiled engine where it supports the controller, its tasks and
             the solver, the reference engine otherwise), ``"compiled"`` (raises ValueError with
             the reason if it cannot run) or ``"reference"`` (numpy, any qpsolvers backend). The

@@ -48,11 +48,19 @@ except ImportError as exc:  # a source checkout that was not built
 else:
     _IMPORT_ERROR = ""
 
-__all__ = ["COMPILED_SOLVER", "COMPILED_SOLVER_OPTIONS", "CompiledEngine", "unsupported_reason"]
+__all__ = [
+    "COMPILED_SOLVER",
+    "COMPILED_SOLVERS",
+    "COMPILED_SOLVER_OPTIONS",
+    "CompiledEngine",
+    "unsupported_reason",
+]
 
-#: The compiled engine's QP solver.
+#: The compiled engine's default QP solver (``benchmarks/solvers.py`` measures the choice).
 COMPILED_SOLVER = "dual_active_set"
-#: Options of the compiled solver: none (an active-set method has no tolerance to set).
+#: Every QP solver of the compiled engine, the default first.
+COMPILED_SOLVERS: tuple[str, ...] = ("dual_active_set", "daqp")
+#: Options of the compiled solvers: none (an active-set method has no tolerance to set).
 COMPILED_SOLVER_OPTIONS: frozenset[str] = frozenset()
 
 _STATUS = {
@@ -80,8 +88,8 @@ def unsupported_reason(controller: GHCController, solver: str | None, solver_opt
         frame = getattr(task, "frame", None)
         if frame is not None and frame not in controller.model.frame_names:
             return f"task {task.name!r} tracks frame {frame!r}, which the model does not track"
-    if solver not in (None, COMPILED_SOLVER):
-        return f"the compiled engine's solver is {COMPILED_SOLVER!r}, not {solver!r}"
+    if solver is not None and solver not in COMPILED_SOLVERS:
+        return f"the compiled engine's solvers are {list(COMPILED_SOLVERS)}, not {solver!r}"
     try:
         CompiledEngine.check_solver_options(solver_options)
     except ValueError as exc:
@@ -152,13 +160,16 @@ class CompiledEngine:
     Args:
         controller: a :class:`~ghc_gym.controller.ghc.GHCController` the engine supports (see
             :func:`unsupported_reason`).
+        solver: one of :data:`COMPILED_SOLVERS`.
     """
 
     name = "compiled"
-    solver = COMPILED_SOLVER
 
-    def __init__(self, controller: GHCController) -> None:
+    def __init__(self, controller: GHCController, solver: str = COMPILED_SOLVER) -> None:
+        if solver not in COMPILED_SOLVERS:
+            raise ValueError(f"solver must be one of {list(COMPILED_SOLVERS)}, got {solver!r}")
         self._controller = controller
+        self.solver = solver
         self._build()
 
     def invalidate(self) -> None:
@@ -167,10 +178,10 @@ class CompiledEngine:
 
     @staticmethod
     def check_solver_options(options: dict) -> None:
-        """Raise ValueError: the compiled solver takes no options."""
+        """Raise ValueError: the compiled solvers take no options."""
         unknown = sorted(set(options) - COMPILED_SOLVER_OPTIONS)
         if unknown:
-            raise ValueError(f"solver {COMPILED_SOLVER!r} takes no options, got {unknown}")
+            raise ValueError(f"the compiled engine's solvers take no options, got {unknown}")
 
     def _build(self) -> None:
         ctrl = self._controller
@@ -220,6 +231,7 @@ class CompiledEngine:
             *[np.ascontiguousarray(a, dtype=float) for a in arrays],
             enabled,
             settings,
+            self.solver,
         )
         layout = self._tick.layout
         nt = ctrl.n_tasks
@@ -245,10 +257,11 @@ class CompiledEngine:
         self._shape = (nt, n)
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"_controller": self._controller}
+        return {"_controller": self._controller, "solver": self.solver}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self._controller = state["_controller"]
+        self.solver = state.get("solver", COMPILED_SOLVER)
         self._tick = None  # rebuilt on first use: the controller may still be unpickling
 
     def _structure_versions(self) -> list[int]:
@@ -366,9 +379,7 @@ class CompiledEngine:
             message = _STATUS.get(status, f"engine status {status}")
             if status == 4:
                 raise ValueError(message)
-            raise QPSolveError(
-                f"solver {COMPILED_SOLVER!r}: {message}", self.last_problem(), None, COMPILED_SOLVER
-            )
+            raise QPSolveError(f"solver {self.solver!r}: {message}", self.last_problem(), None, self.solver)
         s = self._slices
         t = self._times
         times = out[t : t + 5].tolist()
@@ -383,7 +394,7 @@ class CompiledEngine:
         nt, n = self._shape
         diag = ControlDiagnostics(
             controller=ctrl.name,
-            solver=COMPILED_SOLVER,
+            solver=self.solver,
             status="optimal",
             n_qp=1,
             solve_time=times[4],

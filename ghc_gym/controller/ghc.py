@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from ghc_gym.controller.base import Controller, FastEngine, _Tick
-from ghc_gym.controller.compiled import CompiledEngine, unsupported_reason
+from ghc_gym.controller.compiled import COMPILED_SOLVER, CompiledEngine, unsupported_reason
 from ghc_gym.controller.projector import generalized_projectors
 
 __all__ = ["GHCController"]
@@ -41,7 +41,7 @@ class GHCController(Controller):
     def _fast_engine(self, solver: str | None, solver_options: dict) -> tuple[FastEngine | None, str]:
         """The compiled engine where it supports the tasks, the solver and its options."""
         reason = unsupported_reason(self, solver, solver_options)
-        return (None, reason) if reason else (CompiledEngine(self), "")
+        return (None, reason) if reason else (CompiledEngine(self, solver or COMPILED_SOLVER), "")
 
     def _solve(self, tick: _Tick):
         n = self.model.nv

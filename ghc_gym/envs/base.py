@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from ghc_gym.controller import (
-    COMPILED_SOLVER,
+    COMPILED_SOLVERS,
     CONTROLLERS,
     Controller,
     Task,
@@ -75,8 +75,9 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             deletion are lost); the weighted QP turns them into task weights.
         solver: the controller's QP solver; None (default) for its engine's own (see
             :class:`~ghc_gym.controller.Controller`): ``"dual_active_set"`` on the compiled engine,
-            ``"piqp"`` on the reference engine. Any other name is a qpsolvers backend and runs the
-            controller on the reference engine.
+            ``"piqp"`` on the reference engine. ``"daqp"`` runs GHC on the compiled engine with
+            DAQP; any other name is a qpsolvers backend and runs the controller on the reference
+            engine.
         control_substeps: control ticks per env step (the policy acts every
             ``control_substeps * timestep`` seconds).
         timestep: simulation and control period [s].
@@ -197,7 +198,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         check_choice("preset", preset, sorted(PRESETS))
         check_choice("controller", controller, sorted(CONTROLLERS))
         if solver is not None:
-            check_choice("solver", solver, [COMPILED_SOLVER, *available_solvers()])
+            check_choice("solver", solver, sorted({*COMPILED_SOLVERS, *available_solvers()}))
         timestep = check_real("timestep", timestep, low=MIN_TIMESTEP, high=MAX_TIMESTEP, unit="s")
         substeps_max = int(MAX_POLICY_PERIOD / timestep + 1e-9)
         control_substeps = check_int("control_substeps", control_substeps, low=1, high=substeps_max)
