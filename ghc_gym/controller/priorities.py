@@ -25,6 +25,7 @@ __all__ = [
     "parse_hierarchy",
     "strict_levels",
     "transition_alpha",
+    "transition_profile",
     "validate_alpha",
 ]
 
@@ -121,6 +122,18 @@ def parse_hierarchy(text: str, n_tasks: int) -> np.ndarray:
     return alpha
 
 
+def transition_profile(elapsed: float, duration: float) -> float:
+    """The share of an eq. 15 transition done ``elapsed`` seconds after its start.
+
+    ``0.5 - 0.5 cos(pi elapsed / duration)``, 0 before the start and 1 from ``duration`` on (a
+    step at the start when ``duration`` is 0). The caller checks that both are finite.
+    """
+    if duration <= 0.0:
+        return 0.0 if elapsed < 0.0 else 1.0
+    tau = min(max(elapsed / duration, 0.0), 1.0)
+    return 0.5 - 0.5 * math.cos(math.pi * tau)
+
+
 def transition_alpha(
     alpha_from: np.ndarray, alpha_to: np.ndarray, t: float, t1: float, t2: float
 ) -> np.ndarray:
@@ -147,12 +160,7 @@ def transition_alpha(
             raise ValueError(f"{label} must be finite, got {value!r}")
     if t2 < t1:
         raise ValueError(f"transition end t2={t2} is before its start t1={t1}")
-    if t2 == t1:
-        s = 0.0 if t < t1 else 1.0
-    else:
-        tau = min(max((t - t1) / (t2 - t1), 0.0), 1.0)
-        s = 0.5 - 0.5 * math.cos(math.pi * tau)
-    return a0 + (a1 - a0) * s
+    return a0 + (a1 - a0) * transition_profile(t - t1, t2 - t1)
 
 
 def strict_levels(alpha: np.ndarray) -> list[list[int]]:

@@ -24,13 +24,12 @@ between the two (:mod:`~ghc_gym.envs.conditions`) affects it as it affects the c
 
 from __future__ import annotations
 
-import math
 from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
 
-from ghc_gym.controller.priorities import parse_hierarchy
+from ghc_gym.controller.priorities import parse_hierarchy, transition_profile
 from ghc_gym.envs.action_layers import DEFAULT_TRANSITION_TIME, ActionContext, ActionLayer
 from ghc_gym.envs.observation import ObsEntry
 from ghc_gym.envs.validation import check_choice, check_real, check_string
@@ -103,12 +102,8 @@ class _RampLayer(ActionLayer):
 
     def _ramp(self, time: float) -> np.ndarray:
         """The command in ``[-1, 1]^k`` at ``time`` [s]."""
-        t = self.transition_time
-        if t <= 0.0 or time >= self._start + t:
-            self._command = self._to
-        else:
-            s = 0.5 - 0.5 * math.cos(math.pi * max(time - self._start, 0.0) / t)
-            self._command = self._from + (self._to - self._from) * s
+        s = transition_profile(time - self._start, self.transition_time)
+        self._command = self._to if s >= 1.0 else self._from + (self._to - self._from) * s
         return self._command
 
     def get_state(self) -> dict[str, Any]:

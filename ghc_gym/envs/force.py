@@ -12,7 +12,7 @@ from ghc_gym.controller.contact_tasks import HybridForcePositionTask
 from ghc_gym.envs.base import HIERARCHY_CHOICES, GHCEnv
 from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
-from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
+from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector, check_weights
 from ghc_gym.robots import PRESETS, ROBOTS, get_robot
 
 __all__ = ["KukaForceEnv", "max_desired_force"]
@@ -169,9 +169,7 @@ class KukaForceEnv(GHCEnv):
                 f"contact_threshold must be below desired_force ({self.desired_force:g} N), "
                 f"got {contact_threshold!r}"
             )
-        self.reward_weights = check_vector("reward_weights", reward_weights, 3, low=0.0)
-        if not self.reward_weights.sum() > 0:
-            raise ValueError(f"reward_weights must not all be 0, got {reward_weights!r}")
+        self.reward_weights = check_weights("reward_weights", reward_weights, 3)
         check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '2>1>3'")
         self.initial_hierarchy = initial_hierarchy
         self.measured_force = 0.0

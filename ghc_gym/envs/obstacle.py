@@ -13,7 +13,7 @@ from ghc_gym.controller.contact_tasks import DistanceTask
 from ghc_gym.envs.base import HIERARCHY_CHOICES, GHCEnv
 from ghc_gym.envs.observation import OBS_BOUND, ObsEntry
 from ghc_gym.envs.simulation import Marker
-from ghc_gym.envs.validation import check_choice, check_real, check_string, check_vector
+from ghc_gym.envs.validation import check_choice, check_real, check_string, check_weights
 
 __all__ = ["KukaObstacleEnv"]
 
@@ -132,9 +132,7 @@ class KukaObstacleEnv(GHCEnv):
             unit="m (more than the sphere's and the tool's radii: less lets the tool in)",
         )
         self.collision_penalty = check_real("collision_penalty", collision_penalty, low=0.0)
-        self.reward_weights = check_vector("reward_weights", reward_weights, 2, low=0.0)
-        if not self.reward_weights.sum() > 0:
-            raise ValueError(f"reward_weights must not all be 0, got {reward_weights!r}")
+        self.reward_weights = check_weights("reward_weights", reward_weights, 2)
         check_string("initial_hierarchy", initial_hierarchy, "a hierarchy string such as '2>1>3'")
         self.initial_hierarchy = initial_hierarchy
         self._center = np.array([0.45, 0.0, 0.55])

@@ -191,6 +191,22 @@ def check_vector(
     return arr
 
 
+def check_weights(name: str, value: Any, size: int) -> np.ndarray:
+    """``size`` non-negative finite weights, not all 0 (a reward's term weights).
+
+    Returns:
+        A float64 array ``(size,)`` (a copy).
+
+    Raises:
+        TypeError: not a sequence of real numbers.
+        ValueError: wrong length, NaN, infinite or negative entries, or all 0.
+    """
+    weights = check_vector(name, value, size, low=0.0)
+    if not weights.sum() > 0:
+        raise ValueError(f"{name} must not all be 0, got {_show(value)}")
+    return weights
+
+
 def check_mapping(
     name: str, value: Any, known: Iterable[str] | None = None, *, allow_none: bool = True
 ) -> dict[str, Any]:
