@@ -57,10 +57,13 @@ class TaskTerms(NamedTuple):
 
 
 def _vector(value: Sequence[float] | np.ndarray, size: int, name: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be {size} numbers, got {value!r}") from None
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        arr = value.copy()  # the common case (targets set every tick): no conversion to do
+    else:
+        try:
+            arr = np.array(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be {size} numbers, got {value!r}") from None
     if arr.shape != (size,):
         raise ValueError(f"{name} must have {size} entries, got shape {np.shape(value)}")
     # A finite sum of squares means finite entries (cheap: targets are set every tick).

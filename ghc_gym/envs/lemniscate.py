@@ -46,10 +46,11 @@ def lemniscate(
     num_z = (cs * cs - sn * sn) * den - sn * cs * dden
     dnum_z = -4 * sn * cs * den + (cs * cs - sn * sn) * dden - (cs * cs - sn * sn) * dden - sn * cs * ddden
     ddz = (dnum_z * den - num_z * 2 * dden) / den**3
-    c = np.asarray(center, dtype=float)
-    pos = c + size * np.array([0.0, y, z])
-    vel = size * w * np.array([0.0, dy, dz])
-    acc = size * w * w * np.array([0.0, ddy, ddz])
+    cx, cy, cz = (float(x) for x in center)
+    sv, sa = size * w, size * w * w
+    pos = np.array([cx, cy + size * y, cz + size * z])
+    vel = np.array([0.0, sv * dy, sv * dz])
+    acc = np.array([0.0, sa * ddy, sa * ddz])
     return pos, vel, acc
 
 
