@@ -143,7 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "--solver",
         default=None,
-        help="a qpsolvers backend (runs the reference engine); default: the engine's own",
+        help=(
+            '"daqp" (the compiled engine with DAQP) or another qpsolvers backend (the reference '
+            "engine); default: the engine's own"
+        ),
     )
     demo.add_argument("--schedule", default="3>2>1 => 1>2>3 => 2>1>3 => 1>3 => 1>2>3")
     demo.add_argument("--phase", type=float, default=3.0, help="phase duration [s] (paper: 10)")
