@@ -194,7 +194,7 @@ def test_changed_solver_options_take_effect(rng):
 def test_solver_options_are_checked_at_construction(solver, options, match):
     with pytest.raises(ValueError, match=match):
         controller("ghc", engine="reference", solver=solver, solver_options=options)
-    with pytest.raises(ValueError, match="takes no options"):
+    with pytest.raises(ValueError, match="take no options"):
         controller("ghc", engine="compiled", solver_options=options)
 
 
