@@ -2,7 +2,8 @@
 
 For every ``<EnvName>/results.json`` written by ``agents/scripts/evaluate.sh`` (held-out seeds
 1000-1009), and the env's best constant non-strict priority where ``grid/<EnvName>/held_out/``
-holds its held-out evaluation: one row per policy with its IQM and 95 % stratified-bootstrap
+holds its held-out evaluation, and the learned rows of later evaluations on the same episodes
+(``<EnvName>/extra_*/results.json``, for algorithms trained after the first table): one row per policy with its IQM and 95 % stratified-bootstrap
 interval, mean return,
 joint jerk and torque variation per episode (over every control tick), then the verdicts of the
 statistics protocol (``ghc_gym.training.statistics``): does each learned policy beat the best
@@ -19,6 +20,8 @@ import argparse
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from ghc_gym.training.statistics import beats, probability_of_improvement, score_matrix, summarize, within
 
@@ -42,11 +45,38 @@ def _non_strict(path: Path, table: dict) -> dict | None:
     return other
 
 
+def _extra_rows(path: Path, table: dict) -> tuple[dict, dict]:
+    """Learned rows of later evaluations beside ``path`` (``extra_*/results.json``), on its episodes.
+
+    Each must hold the same held-out seeds and env kwargs; a baseline it shares with ``path`` must
+    have the same returns (the same code plays it the same way), which shows both evaluations
+    comparable.
+    """
+    rows, returns = {}, {}
+    for extra in sorted(path.parent.glob("extra_*/results.json")):
+        other = json.loads(extra.read_text())
+        if other["seeds"] != table["seeds"] or other["env_kwargs"] != table["env_kwargs"]:
+            raise SystemExit(f"{extra} holds other episodes or env kwargs than {path}")
+        for r in other["results"]:
+            spec = r["policy"]
+            if spec.startswith(("sb3:", "cmaes:")):
+                rows[spec] = r
+                returns[spec] = other["episode_returns"][spec]
+            elif spec in table["episode_returns"] and not np.allclose(
+                other["episode_returns"][spec], table["episode_returns"][spec], rtol=1e-9
+            ):
+                raise SystemExit(f"{spec} has other returns in {extra} than in {path}")
+    return rows, returns
+
+
 def env_table(path: Path) -> str:
-    """The Markdown section of one env's evaluation."""
+    """The Markdown section of one env's evaluation (and of its ``extra_*`` evaluations)."""
     table = json.loads(path.read_text())
     rows = {r["policy"]: r for r in table["results"]}
     returns = dict(table["episode_returns"])
+    extra_rows, extra_returns = _extra_rows(path, table)
+    rows.update(extra_rows)
+    returns.update(extra_returns)
     grid = _non_strict(path, table)
     non_strict = None
     if grid is not None:
