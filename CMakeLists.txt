@@ -42,10 +42,12 @@ message(STATUS "Pinocchio from ${CMEEL_PREFIX}")
 # source release on PyPI, pinned by hash. An offline build sets FETCHCONTENT_SOURCE_DIR_DAQP to an
 # unpacked copy of that release.
 include(FetchContent)
+if(POLICY CMP0135)  # the unpacked files take the extraction time (CMake >= 3.24)
+  cmake_policy(SET CMP0135 NEW)
+endif()
 FetchContent_Declare(daqp
   URL https://files.pythonhosted.org/packages/c2/5d/6ae925a74c02e68a1356a49261dc42af98fa1cda75c16428e49cb7b1f0f9/daqp-0.11.0.tar.gz
-  URL_HASH SHA256=2f27baf18d2acca14186498e651b34e0bed455627e777d3fd8ba655e7e40f920
-  DOWNLOAD_EXTRACT_TIMESTAMP TRUE)
+  URL_HASH SHA256=2f27baf18d2acca14186498e651b34e0bed455627e777d3fd8ba655e7e40f920)
 FetchContent_MakeAvailable(daqp)  # the release has no top-level CMakeLists.txt: this only unpacks it
 file(GLOB DAQP_SOURCES "${daqp_SOURCE_DIR}/csrc/src/*.c")
 add_library(daqp_c STATIC ${DAQP_SOURCES})
