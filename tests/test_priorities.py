@@ -129,3 +129,23 @@ def test_strict_levels():
     soft = parse_hierarchy("1>2>3", 3)
     soft[1, 0], soft[0, 1] = 0.7, 0.3  # still rounds to 1 above 2
     assert strict_levels(soft) == [[0], [1], [2]]
+
+
+@given(
+    a=st.floats(-1.0, 3.0),
+    b=st.floats(-1.0, 3.0),
+    duration=st.floats(1e-3, 2.0),
+)
+def test_transition_profile_is_eq_15s_monotone_cosine(a, b, duration):
+    """The share done: 0 before the start, 1 after the end, 0.5 half-way, never decreasing."""
+    from ghc_gym.controller.priorities import transition_profile
+
+    lo, hi = sorted((a, b))
+    s_lo, s_hi = transition_profile(lo, duration), transition_profile(hi, duration)
+    assert 0.0 <= s_lo <= s_hi <= 1.0
+    assert transition_profile(-1e-9, duration) == 0.0 and transition_profile(duration, duration) == 1.0
+    assert transition_profile(duration / 2, duration) == pytest.approx(0.5, abs=1e-12)
+    expected = 0.5 - 0.5 * np.cos(np.pi * min(max(hi / duration, 0.0), 1.0))
+    assert s_hi == pytest.approx(expected, abs=1e-15)
+    # No duration: a step at the start.
+    assert transition_profile(-1e-9, 0.0) == 0.0 and transition_profile(0.0, 0.0) == 1.0
