@@ -35,6 +35,7 @@ MODELS = {
         f"ppo/ghc_gym-{env}_{n}": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", n - 1)
         for env, runs in (
             ("KukaPrioritySwitch-v2", (2, 3, 4, 5)),
+            ("KukaCrossing-v1", (2, 3, 4, 5)),
             ("KukaLemniscate-v2", (2, 3, 4, 5)),
             ("KukaForce-v2", (2, 3, 4, 5)),
         )
