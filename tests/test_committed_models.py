@@ -32,6 +32,14 @@ MODELS = {
         for n, index in ((4, 1), (5, 2))
     },
     **{
+        f"sac/ghc_gym-KukaObstacle-v2_{n}": (
+            "KukaObstacle-v2/extra_sac",
+            "sb3:agents/logs/v2/sac/ghc_gym-KukaObstacle-v2_*",
+            n - 1,
+        )
+        for n in (1, 2)
+    },
+    **{
         f"ppo/ghc_gym-{env}_{n}": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", n - 1)
         for env, runs in (
             ("KukaPrioritySwitch-v2", (2, 3, 4, 5)),
