@@ -1,14 +1,14 @@
 """The results tables of the learning set-ups, from the evaluations in ``agents/results/v2/``.
 
 For every ``<EnvName>/results.json`` written by ``agents/scripts/evaluate.sh`` (held-out seeds
-1000-1009), and the env's best constant non-strict priority where ``grid/<EnvName>/held_out/``
-holds its held-out evaluation, and the learned rows of later evaluations on the same episodes
-(``<EnvName>/extra_*/results.json``, for algorithms trained after the first table): one row per policy with its IQM and 95 % stratified-bootstrap
-interval, mean return,
-joint jerk and torque variation per episode (over every control tick), then the verdicts of the
-statistics protocol (``ghc_gym.training.statistics``): does each learned policy beat the best
-fixed order, the tuned rule and the best non-strict priority, is it within 5 % of them, the
-probability of improvement over each (paired per episode), and its jerk against the rule's.
+1000-1009), the env's best constant non-strict priority where ``grid/<EnvName>/held_out/`` holds
+its held-out evaluation, and the learned rows of later evaluations on the same episodes
+(``<EnvName>/extra_*/results.json``, for algorithms trained after the first table): one row per
+policy with its IQM and 95 % stratified-bootstrap interval, mean return, joint jerk and torque
+variation per episode (over every control tick), then the verdicts of the statistics protocol
+(``ghc_gym.training.statistics``): does each learned policy beat the best fixed order, the tuned
+rule and the best non-strict priority, is it within 5 % of them, the probability of improvement
+over each (paired per episode), and its jerk against the rule's.
 Writes ``agents/results/v2/tables.md`` and prints it.
 
 Example::
