@@ -365,7 +365,7 @@ def test_compiled_controller_pickles_and_continues_identically():
 def test_compiled_solvers_are_the_engines_and_pickle():
     from ghc_gym.controller import COMPILED_SOLVER, COMPILED_SOLVERS
 
-    assert tuple(_engine.qp_solver_names()) == COMPILED_SOLVERS and COMPILED_SOLVERS[0] == COMPILED_SOLVER
+    assert COMPILED_SOLVERS == ("dual_active_set", "daqp") and COMPILED_SOLVERS[0] == COMPILED_SOLVER
     model, lim = SPEC.robot_model("real"), SPEC.limits("real")
     tasks = task_set("position", np.random.default_rng(3))
     ctrl = make_controller("ghc", model, tasks, lim, solver="daqp")  # auto: the compiled engine runs daqp
@@ -397,6 +397,30 @@ def test_compiled_solvers_are_the_engines_and_pickle():
         )
 
 
+def joint_positions(env_id, steps, seed, **make_kwargs):
+    """``(steps, n)`` joint positions of a seeded random-action run (shorter if it ends), no fallback."""
+    import gymnasium as gym
+
+    import ghc_gym  # noqa: F401 - registers the envs
+
+    env = gym.make(env_id, **make_kwargs).unwrapped
+    assert make_kwargs.get("solver") in (None, env.controller.solver)
+    assert (
+        make_kwargs.get("controller_options", {}).get("engine", env.controller.engine)
+        == env.controller.engine
+    )
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    qs = []
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        assert not info["fallback"]
+        qs.append(env.sim.q.copy())
+        if terminated or truncated:
+            break
+    return np.array(qs)
+
+
 ENV_IDS = [
     "ghc_gym/KukaPrioritySwitch-v1",
     "ghc_gym/KukaLemniscate-v1",
@@ -411,25 +435,10 @@ def test_closed_loop_runs_agree_between_engines(env_id):
 
     The actions are seeded random priorities (non-strict, with deletions), changing every step.
     """
-    import gymnasium as gym
-
-    import ghc_gym  # noqa: F401 - registers the envs
-
-    runs = []
-    for options, solver in (({"engine": "compiled"}, None), ({"engine": "reference"}, "quadprog")):
-        env = gym.make(env_id, controller_options=options, solver=solver).unwrapped
-        assert env.controller.engine == options["engine"]
-        env.reset(seed=1)
-        env.action_space.seed(1)
-        qs = []
-        for _ in range(500):
-            _, _, terminated, truncated, info = env.step(env.action_space.sample())
-            assert not info["fallback"]
-            qs.append(env.sim.q.copy())
-            if terminated or truncated:
-                break
-        runs.append(np.array(qs))
-    compiled, reference = runs
+    compiled, reference = (
+        joint_positions(env_id, 500, 1, controller_options=options, solver=solver)
+        for options, solver in (({"engine": "compiled"}, None), ({"engine": "reference"}, "quadprog"))
+    )
     assert compiled.shape == reference.shape and len(compiled) == 500
     np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-6)
 
@@ -438,25 +447,7 @@ def test_closed_loop_runs_agree_between_engines(env_id):
 def test_closed_loop_runs_agree_between_the_compiled_solvers(env_id):
     """200 steps of a learning env (0.1 s decisions, 250 Hz ticks) with each compiled solver, the
     same seeded random actions: q within 1e-6 rad (the solvers' optima agree to ~1e-12)."""
-    import gymnasium as gym
-
-    import ghc_gym  # noqa: F401 - registers the envs
-
-    runs = []
-    for solver in ("dual_active_set", "daqp"):
-        env = gym.make(env_id, solver=solver).unwrapped
-        assert env.controller.solver == solver
-        env.reset(seed=2)
-        env.action_space.seed(2)
-        qs = []
-        for _ in range(200):
-            _, _, terminated, truncated, info = env.step(env.action_space.sample())
-            assert not info["fallback"]
-            qs.append(env.sim.q.copy())
-            if terminated or truncated:
-                break
-        runs.append(np.array(qs))
-    own, daqp = runs
+    own, daqp = (joint_positions(env_id, 200, 2, solver=solver) for solver in ("dual_active_set", "daqp"))
     assert own.shape == daqp.shape and len(own) > 50
     np.testing.assert_allclose(daqp, own, rtol=0, atol=1e-6)
 

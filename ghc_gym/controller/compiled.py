@@ -58,8 +58,10 @@ __all__ = [
 
 #: The compiled engine's default QP solver (``benchmarks/solvers.py`` measures the choice).
 COMPILED_SOLVER = "dual_active_set"
-#: Every QP solver of the compiled engine, the default first.
-COMPILED_SOLVERS: tuple[str, ...] = ("dual_active_set", "daqp")
+#: Every QP solver of the compiled engine, the default first (as the engine names them).
+COMPILED_SOLVERS: tuple[str, ...] = (
+    tuple(_engine.qp_solver_names()) if _engine is not None else (COMPILED_SOLVER,)
+)
 #: Options of the compiled solvers: none (an active-set method has no tolerance to set).
 COMPILED_SOLVER_OPTIONS: frozenset[str] = frozenset()
 
