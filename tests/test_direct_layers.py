@@ -86,6 +86,23 @@ def test_joint_target_layer_holds_moves_by_its_speed_and_applies_the_nominal_pd(
     assert np.abs(env.sim.q - q0).max() < 0.01
 
 
+@pytest.mark.parametrize("frequency", [3.0, 25.0])
+def test_joint_target_frequency_sets_the_default_gains(frequency):
+    """``kp = w^2 M_jj(q0)``, ``kd = 2 w M_jj(q0)`` with ``w = frequency``; given gains win."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"frequency": frequency})
+    env = env.unwrapped
+    env.reset(seed=3)
+    inertia = np.diag(env.controller.model.compute(env.sim.q, env.sim.v).mass_matrix)
+    np.testing.assert_allclose(env.action_layer.kp, frequency**2 * inertia, rtol=1e-12)
+    np.testing.assert_allclose(env.action_layer.kd, 2 * frequency * inertia, rtol=1e-12)
+    given = gym.make(
+        "ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"frequency": frequency, "kp": 7.0}
+    ).unwrapped
+    given.reset(seed=3)
+    np.testing.assert_array_equal(given.action_layer.kp, np.full(7, 7.0))
+    np.testing.assert_allclose(given.action_layer.kd, 2 * frequency * inertia, rtol=1e-12)
+
+
 def test_joint_target_targets_stay_in_the_position_range():
     env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"max_speed": 20.0})
     env = env.unwrapped
@@ -161,6 +178,8 @@ def test_task_target_options_are_checked(options, error, match):
         ({"kp": -1.0}, ValueError, "kp"),
         ({"kd": [1.0, 2.0]}, TypeError, "kd"),
         ({"max_speed": 0.0}, ValueError, "max_speed"),
+        ({"frequency": 0.0}, ValueError, "frequency"),
+        ({"frequency": "fast"}, TypeError, "frequency"),
         ({"transition_time": 0.1}, ValueError, "must not repeat"),
     ],
 )

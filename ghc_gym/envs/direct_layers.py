@@ -169,11 +169,12 @@ class JointTargetLayer(_RampLayer):
     torque bounds (clipped) and keeps the targets inside the position range; the velocity bounds
     are left to the gains and ``max_speed``.
 
-    Options: ``transition_time`` [s]; ``max_speed`` [rad/s] (default 1); ``kp`` [N m/rad] and
-    ``kd`` [N m s/rad], scalars or one per joint. By default each joint is a critically damped
-    10 rad/s oscillator with its nominal inertia at the episode's start posture:
-    ``kp = 100 M_jj(q0)``, ``kd = 20 M_jj(q0)`` (fixed gains would be stiff on the heavy joints
-    and unstable at the control rate on the light wrist).
+    Options: ``transition_time`` [s]; ``max_speed`` [rad/s] (default 1); ``frequency`` [rad/s]
+    (default 10); ``kp`` [N m/rad] and ``kd`` [N m s/rad], scalars or one per joint. By default
+    each joint is a critically damped oscillator of natural frequency ``w = frequency`` with its
+    nominal inertia at the episode's start posture: ``kp = w^2 M_jj(q0)``, ``kd = 2 w M_jj(q0)``
+    (fixed gains would be stiff on the heavy joints and unstable at the control rate on the light
+    wrist). Given ``kp`` or ``kd`` replace the default ones.
     """
 
     name = "joint_target"
@@ -182,6 +183,7 @@ class JointTargetLayer(_RampLayer):
     option_defaults: ClassVar[dict[str, Any]] = {
         "transition_time": DEFAULT_TRANSITION_TIME,
         "max_speed": DEFAULT_MAX_SPEED,
+        "frequency": DEFAULT_PD_FREQUENCY,
         "kp": None,
         "kd": None,
     }
@@ -194,6 +196,7 @@ class JointTargetLayer(_RampLayer):
         opts = {**self.option_defaults, **options}
         self._tau_max = np.asarray(context.tau_max, dtype=float)
         self.max_speed = check_real("max_speed", opts["max_speed"], low=0.0, low_open=True, unit="rad/s")
+        self.frequency = check_real("frequency", opts["frequency"], low=0.0, low_open=True, unit="rad/s")
         self._kp_given = None if opts["kp"] is None else _per_joint("kp", opts["kp"], n, "N m/rad")
         self._kd_given = None if opts["kd"] is None else _per_joint("kd", opts["kd"], n, "N m s/rad")
         self.kp, self.kd = self._gains(np.ones(n))
@@ -206,11 +209,17 @@ class JointTargetLayer(_RampLayer):
         """The layer's options as set."""
         kp = None if self._kp_given is None else self._kp_given.tolist()
         kd = None if self._kd_given is None else self._kd_given.tolist()
-        return {**super().options(), "max_speed": self.max_speed, "kp": kp, "kd": kd}
+        return {
+            **super().options(),
+            "max_speed": self.max_speed,
+            "frequency": self.frequency,
+            "kp": kp,
+            "kd": kd,
+        }
 
     def _gains(self, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(kp, kd)``: the given gains, else the default ones for the joint inertias [kg m^2]."""
-        w = DEFAULT_PD_FREQUENCY
+        w = self.frequency
         kp = w * w * inertia if self._kp_given is None else self._kp_given
         kd = 2.0 * w * inertia if self._kd_given is None else self._kd_given
         return kp, kd
