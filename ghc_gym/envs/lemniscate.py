@@ -20,22 +20,12 @@ MAX_SIZE = 1.0
 MIN_TICKS_PER_ORBIT = 100
 
 
-def lemniscate(
-    t: float, center: np.ndarray, size: float, period: float = 2 * np.pi
-) -> tuple[np.ndarray, ...]:
-    """Lemniscate of Bernoulli in the vertical y-z plane through ``center``.
-
-    ``p(s) = center + size * (0, cos s, sin s cos s) / (1 + sin^2 s)`` with ``s = 2 pi t / period``.
-
-    Returns:
-        Position [m], velocity [m/s] and acceleration [m/s^2], each ``(3,)``.
-    """
-    w = 2 * np.pi / period
-    s = w * t
+def _unit_lemniscate(s: float) -> tuple[float, float, float, float, float, float]:
+    """``(y, z, dy, dz, ddy, ddz)`` of the unit lemniscate at ``s`` (derivatives in ``s``)."""
     sn, cs = math.sin(s), math.cos(s)  # floats: a tenth of numpy scalars' cost, the same values
     den = 1.0 + sn * sn
     y, z = cs / den, sn * cs / den
-    # Derivatives with respect to s (closed form), then the chain rule.
+    # Derivatives with respect to s (closed form).
     dden = 2 * sn * cs
     dy = (-sn * den - cs * dden) / den**2
     dz = ((cs * cs - sn * sn) * den - sn * cs * dden) / den**2
@@ -46,12 +36,41 @@ def lemniscate(
     num_z = (cs * cs - sn * sn) * den - sn * cs * dden
     dnum_z = -4 * sn * cs * den + (cs * cs - sn * sn) * dden - (cs * cs - sn * sn) * dden - sn * cs * ddden
     ddz = (dnum_z * den - num_z * 2 * dden) / den**3
-    cx, cy, cz = (float(x) for x in center)
-    sv, sa = size * w, size * w * w
-    pos = np.array([cx, cy + size * y, cz + size * z])
-    vel = np.array([0.0, sv * dy, sv * dz])
-    acc = np.array([0.0, sa * ddy, sa * ddz])
+    return y, z, dy, dz, ddy, ddz
+
+
+def lemniscate(
+    t: float, center: np.ndarray, size: float, period: float = 2 * np.pi
+) -> tuple[np.ndarray, ...]:
+    """Lemniscate of Bernoulli in the vertical y-z plane through ``center``.
+
+    ``p(s) = center + size * (0, cos s, sin s cos s) / (1 + sin^2 s)`` with ``s = 2 pi t / period``.
+
+    Returns:
+        Position [m], velocity [m/s] and acceleration [m/s^2], each ``(3,)``.
+    """
+    pos, vel, acc = np.empty(3), np.empty(3), np.empty(3)
+    _lemniscate_into(t, np.asarray(center, dtype=float), size, period, pos, vel, acc)
     return pos, vel, acc
+
+
+def _lemniscate_into(
+    t: float,
+    center: np.ndarray,
+    size: float,
+    period: float,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+) -> None:
+    """Write :func:`lemniscate`'s position, velocity and acceleration into ``pos``, ``vel``, ``acc``."""
+    w = 2 * np.pi / period
+    y, z, dy, dz, ddy, ddz = _unit_lemniscate(w * t)
+    cx, cy, cz = center.tolist()
+    sv, sa = size * w, size * w * w  # the chain rule
+    pos[0], pos[1], pos[2] = cx, cy + size * y, cz + size * z
+    vel[0], vel[1], vel[2] = 0.0, sv * dy, sv * dz
+    acc[0], acc[1], acc[2] = 0.0, sa * ddy, sa * ddz
 
 
 class KukaLemniscateEnv(KukaPrioritySwitchEnv):
@@ -159,4 +178,15 @@ class KukaLemniscateEnv(KukaPrioritySwitchEnv):
         return [Marker(path, 0.004, (0.2, 0.4, 0.9, 0.8)), *super()._render_markers()]
 
     def _before_tick(self) -> None:
-        self._ee_task.set_target(*lemniscate(self.time, self.center, self.size, self.period))
+        # In place into the task's own target arrays (set_target's copies and checks cost ~8 us per
+        # tick): finite by construction, as the time, center, size and period are.
+        task = self._ee_task
+        _lemniscate_into(
+            self.time,
+            self.center,
+            self.size,
+            self.period,
+            task.target,
+            task.target_velocity,
+            task.target_acceleration,
+        )

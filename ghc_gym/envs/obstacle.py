@@ -238,7 +238,11 @@ class KukaObstacleEnv(GHCEnv):
     def _before_tick(self) -> None:
         p, v = self._obstacle_now()
         self.sim.data.mocap_pos[self._mocap] = p
-        self._avoid_task.set_obstacle(p, v)
+        # In place into the task's own arrays (set_obstacle's copies and checks cost ~3 us per tick):
+        # finite by construction, as the time and the drawn motion are.
+        task = self._avoid_task
+        task.obstacle[:] = p
+        task.obstacle_velocity[:] = v
 
     def _distance(self) -> float:
         d = self.sim.site_position(self.robot.ee_site) - self._obstacle_now()[0]
