@@ -14,8 +14,8 @@ sampled settings:
   offset bound and the fixed hierarchy (``task_target``); the Gaussian policy's initial log
   standard deviation (every continuous layer); nothing more for ``hierarchies``.
 
-The score is comparable across rates: the episode return times ``period / 0.1 s``, the return in
-units of the registered 10 Hz decisions (every reward term is per decision step). A trial reports
+The score is comparable across rates: the ``-v2`` ids' rewards are per 0.1 s of simulated time
+(``reward_period``), so a return keeps its units at every decision rate. A trial reports
 it at 4 points and the median pruner stops one below the median of the earlier trials from the
 second point on. The study lives in an SQLite file under ``--log-folder`` and resumes: running
 the command again adds the trials still missing. ``--out`` gets the trials as JSON and Markdown.
@@ -50,7 +50,7 @@ from ghc_gym.training.config import default_conf_file, load_hyperparams
 
 #: Decision rates [Hz] a trial may choose, on 250 Hz control (timestep 0.004 s).
 RATES = {10: 25, 50: 5, 250: 1}
-#: The registered ``-v2`` decision period [s]: the unit of the comparable score.
+#: The registered ``-v2`` decision period [s]: episodes keep their duration in its steps.
 UNIT_PERIOD = 0.1
 #: Layers the study compares.
 LAYERS = ("hierarchies", "torque", "joint_target", "task_target")
@@ -113,8 +113,8 @@ def ppo_arguments(env_id: str, s: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def score(model: PPO, norm: VecNormalize, env: gym.Env, seeds: list[int], scale: float) -> float:
-    """Mean over ``seeds`` of the deterministic policy's return times ``scale``."""
+def score(model: PPO, norm: VecNormalize, env: gym.Env, seeds: list[int]) -> float:
+    """Mean over ``seeds`` of the deterministic policy's return."""
     total = 0.0
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
@@ -124,24 +124,24 @@ def score(model: PPO, norm: VecNormalize, env: gym.Env, seeds: list[int], scale:
             obs, reward, terminated, truncated, _ = env.step(action[0])
             ret += float(reward)
             done = terminated or truncated
-        total += ret * scale
+        total += ret
     return total / len(seeds)
 
 
 class _Report(BaseCallback):
     """Scores the policy every ``every`` env steps, reports to the trial and prunes."""
 
-    def __init__(self, trial, norm, env, seeds, scale, every) -> None:
+    def __init__(self, trial, norm, env, seeds, every) -> None:
         super().__init__()
         self.trial, self.norm, self.env = trial, norm, env
-        self.seeds, self.scale, self.every = seeds, scale, every
+        self.seeds, self.every = seeds, every
         self.next, self.point, self.values = every, 0, []
 
     def _on_step(self) -> bool:
         if self.num_timesteps < self.next:
             return True
         self.next += self.every
-        value = score(self.model, self.norm, self.env, self.seeds, self.scale)
+        value = score(self.model, self.norm, self.env, self.seeds)
         self.values.append((self.num_timesteps, value))
         self.trial.report(value, self.point)
         self.point += 1
@@ -163,8 +163,7 @@ def objective(trial: optuna.Trial, args: argparse.Namespace) -> float:
     )
     model = PPO(env=norm, seed=args.train_seed, device="cpu", verbose=0, **ppo_arguments(args.env, s))
     scorer = gym.make(args.env, max_episode_steps=steps, **kwargs)
-    scale = 0.004 * RATES[int(s["rate"])] / UNIT_PERIOD
-    report = _Report(trial, norm, scorer, args.selection_seeds, scale, args.steps // args.points)
+    report = _Report(trial, norm, scorer, args.selection_seeds, args.steps // args.points)
     start = time.perf_counter()
     model.learn(total_timesteps=args.steps, callback=report)
     trial.set_user_attr("wall_time", time.perf_counter() - start)
@@ -206,7 +205,7 @@ def write_summary(study: optuna.Study, args: argparse.Namespace, path: Path) -> 
         f"# PPO tuning, action layer `{args.layer}` on {args.env}",
         "",
         f"{len(rows)} trials of {args.steps} env steps, scored on seeds {args.selection_seeds} "
-        "(return in 0.1 s decision units, higher is better); pruned trials show their last score.",
+        "(return, rewards per 0.1 s; higher is better); pruned trials show their last score.",
         "",
         "| trial | state | score | " + " | ".join(keys) + " | wall time [s] |",
         "|" + "---|" * (len(keys) + 4),

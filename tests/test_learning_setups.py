@@ -227,3 +227,37 @@ def test_crossing_rejects_bad_arguments():
         KukaCrossingEnv(safe_distance=0.05)
     with pytest.raises(ValueError, match="periods must span"):
         KukaCrossingEnv(periods=((0.01, 0.02), (3.5, 5.5)), timestep=0.004)
+
+
+def test_reward_period_keeps_the_returns_units_at_another_decision_rate():
+    """Per step: the reward and its terms times ``period / reward_period``; 1.0 exactly at 10 Hz."""
+    registered = gym.make("ghc_gym/KukaObstacle-v2").unwrapped
+    assert registered.reward_period == 0.1 and registered.reward_scale == 1.0
+    fast = {"control_substeps": 5, "max_episode_steps": 1000}  # 50 Hz, the same 20 s
+    scaled = gym.make("ghc_gym/KukaObstacle-v2", **fast)
+    plain = gym.make("ghc_gym/KukaObstacle-v2", reward_period=None, **fast)
+    assert scaled.unwrapped.reward_scale == pytest.approx(0.2, rel=1e-12)
+    assert plain.unwrapped.reward_scale == 1.0
+    # the failure penalty keeps the 10 Hz id's value: 5x the steps, each worth a fifth
+    assert scaled.unwrapped.failure_penalty == pytest.approx(registered.failure_penalty, rel=1e-12)
+    assert plain.unwrapped.failure_penalty == pytest.approx(5 * registered.failure_penalty, rel=1e-12)
+    scaled.reset(seed=2)
+    plain.reset(seed=2)
+    for k in range(30):
+        action = k % scaled.action_space.n
+        _, r_s, *_, info_s = scaled.step(action)
+        obs_p, r_p, *_, info_p = plain.step(action)
+        assert r_s == pytest.approx(0.2 * r_p, rel=1e-12, abs=1e-15)
+        assert info_s["reward_terms"].keys() == info_p["reward_terms"].keys()
+        for name, value in info_s["reward_terms"].items():
+            assert value == pytest.approx(0.2 * info_p["reward_terms"][name], rel=1e-12, abs=1e-15)
+    assert any(v != 0.0 for v in info_p["reward_terms"].values())
+
+
+def test_reward_period_none_and_the_registered_period_give_the_same_rewards_bit_for_bit():
+    envs = [gym.make("ghc_gym/KukaCrossing-v1"), gym.make("ghc_gym/KukaCrossing-v1", reward_period=None)]
+    for env in envs:
+        env.reset(seed=7)
+    for k in range(20):
+        (_, r_a, *_), (_, r_b, *_) = (env.step(k % 5) for env in envs)
+        assert r_a == r_b

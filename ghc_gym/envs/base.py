@@ -107,6 +107,13 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
+        reward_period: the time [s] one step's reward stands for (None, the class default: a step,
+            whatever its length). Given, every step's reward, its terms and the failure penalty
+            are scaled by ``control_substeps * timestep / reward_period``, so that returns at
+            different decision rates compare (an episode's return is then its sum of rewards per
+            ``reward_period`` of simulated time). The ``-v2`` ids register 0.1 s, their decision
+            period: their rewards are unchanged, and a ``-v2`` env made at another rate keeps
+            their units.
         mass_mismatch: each link's mass and inertia in MuJoCo scaled by a factor from
             ``U[1 - m, 1 + m]`` per episode (default 0: off; :mod:`~ghc_gym.envs.conditions`).
         joint_damping: viscous damping [N m s/rad] added to every joint in MuJoCo.
@@ -183,6 +190,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         max_fallback_ticks: int = MAX_FALLBACK_TICKS,
         strict: bool = False,
         torque_rate_weight: float = 0.0,
+        reward_period: float | None = None,
         mass_mismatch: float = 0.0,
         joint_damping: float = 0.0,
         joint_friction: float = 0.0,
@@ -212,6 +220,9 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
         self.strict = check_bool("strict", strict)
         self.torque_rate_weight = check_real("torque_rate_weight", torque_rate_weight, low=0.0)
+        if reward_period is not None:
+            reward_period = check_real("reward_period", reward_period, low=0.0, low_open=True, unit="s")
+        self.reward_period = reward_period
         self.robot = get_robot(robot)
         conditions = Conditions(
             mass_mismatch, joint_damping, joint_friction, tip_mass, q_noise, v_noise, delay
@@ -355,7 +366,18 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
         worst = self._worst_step_reward() - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
-        return worst * self.episode_limit
+        return worst * self.episode_limit * self.reward_scale
+
+    @property
+    def reward_scale(self) -> float:
+        """The factor of every step's reward: ``decision period / reward_period`` (1 without one).
+
+        Exactly 1.0 when the two periods agree to 1e-9 (so that the ``-v2`` rewards are unchanged).
+        """
+        if self.reward_period is None:
+            return 1.0
+        ratio = self.control_substeps * self.sim.dt / self.reward_period
+        return 1.0 if abs(ratio - 1.0) < 1e-9 else ratio
 
     def encode_action(self, alpha: np.ndarray | str) -> Any:
         """The action that commands the hierarchy ``alpha`` (a string such as ``"1>2>3"`` or a matrix).
@@ -538,6 +560,9 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
                 terminated = False
             elif not terminated:
                 terminated, reason = self._terminate()
+            scale = self.reward_scale
+            if scale != 1.0:
+                reward, terms = reward * scale, {k: v * scale for k, v in terms.items()}
         if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
             reward = self.failure_penalty
             terms = {"failure": reward}

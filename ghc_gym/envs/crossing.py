@@ -170,11 +170,11 @@ class KukaCrossingEnv(GHCEnv):
     ``safe_distance`` in (0.08, 1] m, ``collision_penalty`` >= 0, ``reward_weights``
     non-negative, not all 0.
 
-    **Version history.** ``-v1`` (current): first release, registered with the learning set-up
-    of the ``-v2`` ids (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`: 250 Hz control, a
-    decision every 0.1 s, the reward's ``torque_rate`` term) and ``action="hierarchies"`` over
-    :data:`CROSSING_HIERARCHIES` (the 24 strict orders, ``3>4``, ``1>3>4``, ``2>3>4``) with an
-    eq. 15 transition of 0.1 s; 200 steps (20 s).
+    **Version history.** ``-v1`` (current): first release, registered with the learning set-up of
+    the ``-v2`` ids (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`: 250 Hz control, a decision
+    every 0.1 s, the reward's ``torque_rate`` term, rewards per 0.1 s of simulated time) and
+    ``action="hierarchies"`` over :data:`CROSSING_HIERARCHIES` (the 24 strict orders, ``3>4``,
+    ``1>3>4``, ``2>3>4``) with an eq. 15 transition of 0.1 s; 200 steps (20 s).
     """
 
     default_episode_steps = 1000

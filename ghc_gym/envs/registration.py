@@ -39,9 +39,16 @@ __all__ = [
 
 #: The registered defaults of every ``-v2`` id (chosen on selection seeds; see the README's
 #: "Learning set-ups"): 250 Hz control, a decision every 0.1 s, an eq. 15 transition over the
-#: whole decision period, the torque-rate reward term.
+#: whole decision period, the torque-rate reward term, and rewards per 0.1 s (so that the
+#: return keeps its units when ``control_substeps`` changes the decision rate).
 LEARNING_SETUP: Mapping[str, Any] = MappingProxyType(
-    {"timestep": 0.004, "control_substeps": 25, "transition_time": 0.1, "torque_rate_weight": 0.03}
+    {
+        "timestep": 0.004,
+        "control_substeps": 25,
+        "transition_time": 0.1,
+        "torque_rate_weight": 0.03,
+        "reward_period": 0.1,
+    }
 )
 #: Decision period of the ``-v2`` ids [s].
 _V2_PERIOD = LEARNING_SETUP["timestep"] * LEARNING_SETUP["control_substeps"]
