@@ -1,0 +1,121 @@
+r"""Train the action-space study's PPO runs with each layer's tuned settings.
+
+Reads the best complete trial of a layer's tuning on KukaObstacle-v2
+(``agents/results/action_spaces/tuning/ghc_gym-KukaObstacle-v2/<layer>.json``, written by
+``agents/tune_layer.py``) and runs ``ghc-gym train --algo ppo`` with its decision rate, layer
+options and PPO values, one run per seed. On ``KukaCrossing-v1`` the same settings are reused; the
+task-target layer's fixed hierarchy is carried over by task: obstacle ``avoid`` becomes
+``avoid_a>avoid_b``, ``ee`` and ``posture`` keep their place.
+
+Usage::
+
+    python agents/action_space_runs.py --env ghc_gym/KukaObstacle-v2 --layer torque --seed 0 1 2
+    python agents/action_space_runs.py --env ghc_gym/KukaCrossing-v1 --layer task_target --dry-run
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+import ghc_gym  # noqa: F401  (registers the ids)
+from ghc_gym.controller.priorities import parse_hierarchy
+from ghc_gym.training.config import default_conf_file, load_hyperparams
+
+TUNING = Path("agents/results/action_spaces/tuning/ghc_gym-KukaObstacle-v2")
+#: Where the runs go: ``<log folder>/<layer>/ppo/<env>_<k>``.
+LOG_FOLDER = Path("agents/logs/action_spaces/study")
+#: The tuning env's tasks, in order.
+TUNING_TASKS = ("avoid", "ee", "posture")
+
+
+def carry_hierarchy(hierarchy: str, task_names: tuple[str, ...]) -> str:
+    """``hierarchy`` over :data:`TUNING_TASKS` as a strict order of ``task_names`` (by name).
+
+    ``avoid`` stands for every task whose name starts with ``avoid``, in their order.
+
+    Raises:
+        ValueError: ``hierarchy`` is not a strict order of the tuning tasks.
+    """
+    digits = hierarchy.split(">")
+    order = [TUNING_TASKS[int(k) - 1] for k in digits if k in ("1", "2", "3")]
+    if len(order) != len(digits) or sorted(order) != sorted(TUNING_TASKS):
+        raise ValueError(f"hierarchy must be a strict order of {TUNING_TASKS}, got {hierarchy!r}")
+    names = []
+    for task in order:
+        names += [n for n in task_names if n.startswith(task)] if task == "avoid" else [task]
+    out = ">".join(str(task_names.index(n) + 1) for n in names)
+    parse_hierarchy(out, len(task_names))  # a valid hierarchy of the env
+    return out
+
+
+def best_trial(layer: str, tuning: Path = TUNING) -> dict[str, Any]:
+    """The best complete trial of ``layer``'s tuning."""
+    path = tuning / f"{layer}.json"
+    best = json.loads(path.read_text()).get("best")
+    if not best:
+        raise ValueError(f"{path} has no complete trial yet")
+    return best
+
+
+def train_command(
+    env_id: str, layer: str, seeds: list[int], steps: int | None, tuning: Path = TUNING
+) -> list[str]:
+    """The ``ghc-gym train`` command line of ``layer``'s tuned settings on ``env_id``."""
+    best = best_trial(layer, tuning)
+    params, kwargs = best["params"], dict(best["env_kwargs"])
+    period = 0.004 * kwargs["control_substeps"]
+    if "action_options" in kwargs and "hierarchy" in kwargs["action_options"]:
+        names = tuple(gym.make(env_id).unwrapped.task_names)
+        options = dict(kwargs["action_options"])
+        options["hierarchy"] = carry_hierarchy(options["hierarchy"], names)
+        kwargs["action_options"] = options
+    registered = gym.spec(env_id).max_episode_steps
+    episode = round(registered * 0.1 / period)
+    policy_kwargs = dict(load_hyperparams(default_conf_file("ppo"), env_id).get("policy_kwargs") or {})
+    if "log_std_init" in params:
+        policy_kwargs["log_std_init"] = params["log_std_init"]
+    hyper = {
+        "n_steps": params["n_steps"],
+        "batch_size": params["batch_size"],
+        "learning_rate": params["learning_rate"],
+        "ent_coef": params["ent_coef"],
+        "gamma": 1.0 - period / params["horizon"],
+        "policy_kwargs": policy_kwargs,
+    }
+    cmd = ["ghc-gym", "train", "--algo", "ppo", "--env", env_id, "--env-kwargs", json.dumps(kwargs)]
+    cmd += ["--max-episode-steps", str(episode), "--seed", *map(str, seeds)]
+    cmd += ["--log-folder", str(LOG_FOLDER / layer), "--no-progress"]
+    cmd += ["--eval-freq", "25000", "--eval-episodes", "5"]
+    if steps is not None:
+        cmd += ["--total-timesteps", str(steps)]
+    cmd += ["--hyperparams", *(f"{k}={json.dumps(v)}" for k, v in hyper.items())]
+    return cmd
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print or run the training command."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v2")
+    parser.add_argument(
+        "--layer", required=True, choices=["hierarchies", "torque", "joint_target", "task_target"]
+    )
+    parser.add_argument("--seed", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--steps", type=int, default=None, help="env steps (default: the conf file's)")
+    parser.add_argument("--tuning", type=Path, default=TUNING, help="the folder of the tunings' JSON files")
+    parser.add_argument("--dry-run", action="store_true", help="print the command only")
+    args = parser.parse_args(argv)
+    cmd = train_command(args.env, args.layer, args.seed, args.steps, args.tuning)
+    print(shlex.join(cmd), flush=True)
+    return 0 if args.dry_run else subprocess.call(cmd, stdout=sys.stdout, stderr=sys.stderr)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
