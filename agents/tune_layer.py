@@ -7,7 +7,8 @@ sampled settings:
 
 - the decision rate, 10, 50 or 250 Hz on the ``-v2`` ids' 250 Hz control (``control_substeps``
   25, 5 or 1; the episode keeps its duration in seconds, so ``max_episode_steps`` scales; the
-  eq. 15 transition spans one decision period, as on the registered ids);
+  eq. 15 transition spans one decision period, as on the registered ids, or is 0 at 250 Hz, where
+  a decision has one tick);
 - PPO's learning rate, entropy coefficient, rollout length and minibatch size, and its horizon
   in seconds (``gamma = 1 - period / horizon``, so that a horizon means the same at every rate);
 - per layer: the joint PD's natural frequency and the target's speed (``joint_target``); the
@@ -83,7 +84,9 @@ def setup(env_id: str, layer: str, s: dict[str, Any]) -> tuple[dict[str, Any], i
     """``(env_kwargs, max_episode_steps)`` of the settings ``s``."""
     substeps = RATES[int(s["rate"])]
     period = 0.004 * substeps
-    kwargs: dict[str, Any] = {"action": layer, "control_substeps": substeps, "transition_time": period}
+    # The eq. 15 transition spans the decision period; with one tick per decision there is none.
+    transition = period if substeps > 1 else 0.0
+    kwargs: dict[str, Any] = {"action": layer, "control_substeps": substeps, "transition_time": transition}
     options = {k: s[k] for k in ("frequency", "max_speed", "max_offset", "hierarchy") if k in s}
     if options:
         kwargs["action_options"] = options

@@ -203,3 +203,21 @@ def test_the_hierarchy_layers_dwell_time_holds_a_switch_back_and_says_so():
         gym.make("ghc_gym/KukaObstacle-v2", dwell_time=-1.0)
     with pytest.raises(TypeError, match="dwell_time"):
         gym.make("ghc_gym/KukaObstacle-v2", action="priorities", dwell_time=0.2)
+
+
+@pytest.mark.parametrize("action", ["torque", "joint_target", "task_target", "priorities"])
+def test_a_transition_needs_two_ticks_per_step_where_every_action_restarts_it(action):
+    """With one tick per step the tick applies the transition's start: the command never acts."""
+    with pytest.raises(ValueError, match="transition_time must be 0 with one control tick per step"):
+        gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=1)
+    env = gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=1, transition_time=0.0)
+    env.reset(seed=0)
+    env.step(np.full(env.action_space.shape, 0.5, dtype=np.float32))
+    layer = env.unwrapped.action_layer
+    if action == "priorities":
+        np.testing.assert_allclose(layer.alpha, layer._alpha_to)  # the step's command took effect
+    else:
+        np.testing.assert_allclose(layer._command, layer._to)
+        assert np.abs(layer._to - layer._rest()).max() > 1e-3  # and moved the command
+    # the hierarchy layer continues a held transition, so it may keep one at one tick per step
+    gym.make("ghc_gym/KukaObstacle-v2", control_substeps=1)

@@ -43,7 +43,8 @@ def test_carrying_refuses_what_is_not_a_strict_order_of_the_tuning_tasks(hierarc
 def test_the_tuned_rate_keeps_the_episode_duration_and_the_horizon(rate, substeps):
     settings = {"rate": rate, "horizon": 2.0, "n_steps": 512, "batch_size": 64}
     kwargs, steps = tune.setup("ghc_gym/KukaObstacle-v2", "torque", settings)
-    assert kwargs["control_substeps"] == substeps and kwargs["transition_time"] == pytest.approx(1 / rate)
+    assert kwargs["control_substeps"] == substeps
+    assert kwargs["transition_time"] == (pytest.approx(1 / rate) if substeps > 1 else 0.0)
     env = gym.make("ghc_gym/KukaObstacle-v2", max_episode_steps=steps, **kwargs)
     assert steps * env.unwrapped.dt == pytest.approx(20.0)  # the registered 20 s
     gamma = tune.ppo_arguments(

@@ -90,6 +90,24 @@ class ActionContext:
         return len(self.task_names)
 
 
+def check_transition(context: ActionContext, transition_time: float) -> float:
+    """``transition_time`` of a layer whose every action restarts its transition, checked.
+
+    A step's first tick applies the command at the start of its transition (the previous one), so
+    with one control tick per step (``control_substeps=1``) a new command would never take effect.
+
+    Raises:
+        ValueError: ``transition_time`` > 0 with one control tick per step.
+    """
+    if transition_time > 0.0 and context.policy_period < 1.5 * context.control_period:
+        raise ValueError(
+            f"transition_time must be 0 with one control tick per step (control_substeps=1), got "
+            f"{transition_time!r}: each step's only tick would apply the start of the transition, so "
+            "no new command would take effect"
+        )
+    return transition_time
+
+
 def strict_orders(context: ActionContext) -> list[str]:
     """Every strict order of all tasks (``"1>2>3"``, ...), in lexicographic order."""
     return [">".join(str(k + 1) for k in p) for p in itertools.permutations(range(context.n_tasks))]
@@ -328,7 +346,8 @@ class PriorityLayer(_ParametrizedLayer, _TransitionLayer):
 
     The action ``a`` in ``Box(-1, 1)^k`` maps to parameters ``(a + 1) / 2`` in [0, 1], decoded to
     ``alpha`` by the parametrization; a new command starts an eq. 15 transition of
-    ``transition_time`` seconds from the current priorities, evaluated at every control tick.
+    ``transition_time`` seconds from the current priorities, evaluated at every control tick
+    (so with ``control_substeps=1`` it must be 0: see :func:`check_transition`).
 
     Options: ``parametrization`` (``"pairwise"`` or ``"full"``), ``transition_time`` [s].
     """
@@ -342,6 +361,7 @@ class PriorityLayer(_ParametrizedLayer, _TransitionLayer):
     def __init__(self, context: ActionContext, **options: Any) -> None:
         super().__init__(context, **options)
         self._setup_parametrization(options.get("parametrization", "pairwise"))
+        check_transition(context, self._transition_time)  # every action restarts the transition
 
     def options(self) -> dict[str, Any]:
         """The layer's options as set."""

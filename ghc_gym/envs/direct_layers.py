@@ -15,7 +15,8 @@ episode, termination and penalty stay those of the env; only the action differs.
 ======================  ===================================================================
 
 Every layer takes ``transition_time`` [s]: a new command is reached along the profile of eq. 15
-(``0.5 - 0.5 cos``) over that time, evaluated at every control tick (0: at once). An action
+(``0.5 - 0.5 cos``) over that time, evaluated at every control tick (0: at once; with one control
+tick per step it must be 0, see :func:`~ghc_gym.envs.action_layers.check_transition`). An action
 outside ``[-1, 1]`` is clipped and ``info["action_clipped"]`` says so.
 
 The PD's compensation uses the controller's nominal robot model (never MuJoCo's), so a mismatch
@@ -30,7 +31,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ghc_gym.controller.priorities import parse_hierarchy, transition_profile
-from ghc_gym.envs.action_layers import DEFAULT_TRANSITION_TIME, ActionContext, ActionLayer
+from ghc_gym.envs.action_layers import DEFAULT_TRANSITION_TIME, ActionContext, ActionLayer, check_transition
 from ghc_gym.envs.observation import ObsEntry
 from ghc_gym.envs.validation import check_choice, check_real, check_string
 
@@ -62,7 +63,9 @@ class _RampLayer(ActionLayer):
     def __init__(self, context: ActionContext, size: int, **options: Any) -> None:
         super().__init__(context, **options)
         opts = {**self.option_defaults, **options}
-        self.transition_time = check_real("transition_time", opts["transition_time"], low=0.0, unit="s")
+        self.transition_time = check_transition(
+            context, check_real("transition_time", opts["transition_time"], low=0.0, unit="s")
+        )
         self._space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         self._from = np.zeros(size)
         self._to = np.zeros(size)
