@@ -179,6 +179,7 @@ def test_task_target_options_are_checked(options, error, match):
         ({"kd": [1.0, 2.0]}, TypeError, "kd"),
         ({"max_speed": 0.0}, ValueError, "max_speed"),
         ({"frequency": 0.0}, ValueError, "frequency"),
+        ({"frequency": 200.0}, ValueError, "frequency"),  # 0.8 per 4 ms tick: past the margin
         ({"frequency": "fast"}, TypeError, "frequency"),
         ({"transition_time": 0.1}, ValueError, "must not repeat"),
     ],
@@ -205,19 +206,45 @@ def test_the_hierarchy_layers_dwell_time_holds_a_switch_back_and_says_so():
         gym.make("ghc_gym/KukaObstacle-v2", action="priorities", dwell_time=0.2)
 
 
-@pytest.mark.parametrize("action", ["torque", "joint_target", "task_target", "priorities"])
-def test_a_transition_needs_two_ticks_per_step_where_every_action_restarts_it(action):
-    """With one tick per step the tick applies the transition's start: the command never acts."""
+@pytest.mark.parametrize("action", ["torque", "joint_target", "task_target"])
+def test_a_direct_layers_ramp_needs_two_ticks_per_step(action):
+    """Every action restarts the ramp and a step's first tick applies its start."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=2, transition_time=0.008)
+    layer = env.unwrapped.action_layer
+    env.reset(seed=0)
+    start = layer._command.copy()
+    applied = []
+    for _ in range(3):  # the ramp's start at each step's first tick: two ticks are needed to move
+        env.step(np.full(env.action_space.shape, 0.5, dtype=np.float32))
+        applied.append(layer._command.copy())
+    assert np.abs(applied[-1] - start).max() > 1e-3
+    # one tick per step: refused by name, as every setter and the state's restore
     with pytest.raises(ValueError, match="transition_time must be 0 with one control tick per step"):
         gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=1)
-    env = gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=1, transition_time=0.0)
+    one = gym.make("ghc_gym/KukaObstacle-v2", action=action, control_substeps=1, transition_time=0.0)
+    one.reset(seed=0)
+    before = one.unwrapped.action_layer._command.copy()
+    one.step(np.full(one.action_space.shape, 0.5, dtype=np.float32))
+    layer = one.unwrapped.action_layer
+    np.testing.assert_array_equal(layer._command, layer._to)  # the command acted at once
+    assert np.abs(layer._to - before).max() > 1e-3
+    with pytest.raises(ValueError, match="transition_time must be 0"):
+        layer.transition_time = 0.004
+    state = one.unwrapped.get_state()
+    state["action"]["transition_time"] = 0.004
+    with pytest.raises(ValueError, match="transition_time must be 0"):
+        one.unwrapped.set_state(state)
+
+
+def test_held_priorities_advance_a_transition_at_one_tick_per_step():
+    """The priority layer continues a transition while its action is held (the experiments' use)."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="priorities", control_substeps=1, transition_time=0.04)
     env.reset(seed=0)
-    env.step(np.full(env.action_space.shape, 0.5, dtype=np.float32))
-    layer = env.unwrapped.action_layer
-    if action == "priorities":
-        np.testing.assert_allclose(layer.alpha, layer._alpha_to)  # the step's command took effect
-    else:
-        np.testing.assert_allclose(layer._command, layer._to)
-        assert np.abs(layer._to - layer._rest()).max() > 1e-3  # and moved the command
-    # the hierarchy layer continues a held transition, so it may keep one at one tick per step
-    gym.make("ghc_gym/KukaObstacle-v2", control_substeps=1)
+    action = np.ones(env.action_space.shape, dtype=np.float32)
+    alphas = []
+    for _ in range(12):  # 48 ms: past the 40 ms transition
+        env.step(action)
+        alphas.append(env.unwrapped.alpha.copy())
+    target = env.unwrapped.action_layer._alpha_to
+    assert np.abs(alphas[0] - target).max() > 0.1  # the first tick applies the start
+    np.testing.assert_allclose(alphas[-1], target, atol=1e-12)  # reached while held

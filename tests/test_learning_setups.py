@@ -230,7 +230,7 @@ def test_crossing_rejects_bad_arguments():
 
 
 def test_reward_period_keeps_the_returns_units_at_another_decision_rate():
-    """Per step: the reward and its terms times ``period / reward_period``; 1.0 exactly at 10 Hz."""
+    """Per step: the env's own terms times ``period / reward_period``; torque_rate unscaled."""
     registered = gym.make("ghc_gym/KukaObstacle-v2").unwrapped
     assert registered.reward_period == 0.1 and registered.reward_scale == 1.0
     fast = {"control_substeps": 5, "max_episode_steps": 1000}  # 50 Hz, the same 20 s
@@ -238,20 +238,26 @@ def test_reward_period_keeps_the_returns_units_at_another_decision_rate():
     plain = gym.make("ghc_gym/KukaObstacle-v2", reward_period=None, **fast)
     assert scaled.unwrapped.reward_scale == pytest.approx(0.2, rel=1e-12)
     assert plain.unwrapped.reward_scale == 1.0
-    # the failure penalty keeps the 10 Hz id's value: 5x the steps, each worth a fifth
-    assert scaled.unwrapped.failure_penalty == pytest.approx(registered.failure_penalty, rel=1e-12)
-    assert plain.unwrapped.failure_penalty == pytest.approx(5 * registered.failure_penalty, rel=1e-12)
+    # the penalty is the lowest step reward times the limit: the env's part scaled, not the rate's
+    rate_part = registered.torque_rate_weight * MAX_TORQUE_RATE_TERM
+    env_worst = plain.unwrapped.failure_penalty / 1000 + rate_part
+    assert scaled.unwrapped.failure_penalty == pytest.approx(1000 * (0.2 * env_worst - rate_part), rel=1e-12)
+    assert registered.failure_penalty == pytest.approx(200 * (env_worst - rate_part), rel=1e-12)
     scaled.reset(seed=2)
     plain.reset(seed=2)
+    total_s = total_p = rate_s = 0.0
     for k in range(30):
         action = k % scaled.action_space.n
         _, r_s, *_, info_s = scaled.step(action)
         obs_p, r_p, *_, info_p = plain.step(action)
-        assert r_s == pytest.approx(0.2 * r_p, rel=1e-12, abs=1e-15)
-        assert info_s["reward_terms"].keys() == info_p["reward_terms"].keys()
-        for name, value in info_s["reward_terms"].items():
-            assert value == pytest.approx(0.2 * info_p["reward_terms"][name], rel=1e-12, abs=1e-15)
-    assert any(v != 0.0 for v in info_p["reward_terms"].values())
+        terms_s, terms_p = info_s["reward_terms"], info_p["reward_terms"]
+        assert terms_s.keys() == terms_p.keys() and "torque_rate" in terms_s
+        for name, value in terms_s.items():
+            factor = 1.0 if name == "torque_rate" else 0.2
+            assert value == pytest.approx(factor * terms_p[name], rel=1e-12, abs=1e-15)
+        assert r_s == pytest.approx(sum(terms_s.values()), rel=1e-12, abs=1e-15)
+        total_s, total_p, rate_s = total_s + r_s, total_p + r_p, rate_s + terms_s["torque_rate"]
+    assert rate_s < 0.0 and total_s > total_p  # both kinds of term were exercised
 
 
 def test_reward_period_none_and_the_registered_period_give_the_same_rewards_bit_for_bit():

@@ -50,6 +50,7 @@ __all__ = [
     "HierarchyLayer",
     "PriorityLayer",
     "PriorityRateLayer",
+    "check_transition",
     "strict_orders",
 ]
 
@@ -91,10 +92,11 @@ class ActionContext:
 
 
 def check_transition(context: ActionContext, transition_time: float) -> float:
-    """``transition_time`` of a layer whose every action restarts its transition, checked.
+    """``transition_time`` of a layer whose every action restarts its ramp, checked.
 
-    A step's first tick applies the command at the start of its transition (the previous one), so
-    with one control tick per step (``control_substeps=1``) a new command would never take effect.
+    A step's first tick applies the command at the start of its ramp (the previous one), so with
+    one control tick per step (``control_substeps=1``) a layer that restarts its ramp at every
+    action, even a repeated one (the direct layers), would never apply a new command.
 
     Raises:
         ValueError: ``transition_time`` > 0 with one control tick per step.
@@ -346,8 +348,10 @@ class PriorityLayer(_ParametrizedLayer, _TransitionLayer):
 
     The action ``a`` in ``Box(-1, 1)^k`` maps to parameters ``(a + 1) / 2`` in [0, 1], decoded to
     ``alpha`` by the parametrization; a new command starts an eq. 15 transition of
-    ``transition_time`` seconds from the current priorities, evaluated at every control tick
-    (so with ``control_substeps=1`` it must be 0: see :func:`check_transition`).
+    ``transition_time`` seconds from the current priorities, evaluated at every control tick; a
+    repeated command continues the transition. A step's first tick applies the transition's
+    start, so with ``control_substeps=1`` a transition advances only while the action is held (a
+    schedule's phases): a policy whose action changes every step wants ``transition_time=0``.
 
     Options: ``parametrization`` (``"pairwise"`` or ``"full"``), ``transition_time`` [s].
     """
@@ -361,7 +365,6 @@ class PriorityLayer(_ParametrizedLayer, _TransitionLayer):
     def __init__(self, context: ActionContext, **options: Any) -> None:
         super().__init__(context, **options)
         self._setup_parametrization(options.get("parametrization", "pairwise"))
-        check_transition(context, self._transition_time)  # every action restarts the transition
 
     def options(self) -> dict[str, Any]:
         """The layer's options as set."""

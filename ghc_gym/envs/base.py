@@ -108,12 +108,14 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
         reward_period: the time [s] one step's reward stands for (None, the class default: a step,
-            whatever its length). Given, every step's reward, its terms and the failure penalty
-            are scaled by ``control_substeps * timestep / reward_period``, so that returns at
-            different decision rates compare (an episode's return is then its sum of rewards per
-            ``reward_period`` of simulated time). The ``-v2`` ids register 0.1 s, their decision
-            period: their rewards are unchanged, and a ``-v2`` env made at another rate keeps
-            their units.
+            whatever its length). Given, the env's own reward terms, which sample the state at the
+            step's end (task errors, collisions), are scaled by ``control_substeps * timestep /
+            reward_period``, so that returns at different decision rates compare: an episode's
+            return is then its rewards per ``reward_period`` of simulated time. The ``torque_rate``
+            term is a total variation over the step's control ticks, already independent of the
+            decision rate, and is not scaled; the failure penalty follows (the lowest step reward
+            times the step limit). The ``-v2`` ids register 0.1 s, their decision period: their
+            rewards are unchanged, and a ``-v2`` env made at another rate keeps their units.
         mass_mismatch: each link's mass and inertia in MuJoCo scaled by a factor from
             ``U[1 - m, 1 + m]`` per episode (default 0: off; :mod:`~ghc_gym.envs.conditions`).
         joint_damping: viscous damping [N m s/rad] added to every joint in MuJoCo.
@@ -365,12 +367,12 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        worst = self._worst_step_reward() - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
-        return worst * self.episode_limit * self.reward_scale
+        worst = self._worst_step_reward() * self.reward_scale - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
+        return worst * self.episode_limit
 
     @property
     def reward_scale(self) -> float:
-        """The factor of every step's reward: ``decision period / reward_period`` (1 without one).
+        """The factor of the env's own reward terms: ``decision period / reward_period`` (1 without one).
 
         Exactly 1.0 when the two periods agree to 1e-9 (so that the ``-v2`` rewards are unchanged).
         """
@@ -552,7 +554,10 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             reward, terms = 0.0, {}
         else:
             reward, terms = self._reward()
-            if self.torque_rate_weight > 0.0:
+            scale = self.reward_scale
+            if scale != 1.0:  # the env's terms sample the step's end: per reward_period
+                reward, terms = reward * scale, {k: v * scale for k, v in terms.items()}
+            if self.torque_rate_weight > 0.0:  # a total variation over the ticks: per time already
                 terms = {**terms, "torque_rate": self.smoothness.term(self.torque_rate_weight)}
                 reward += terms["torque_rate"]
             terminated, reason = self.failures.unsafe()
@@ -560,9 +565,6 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
                 terminated = False
             elif not terminated:
                 terminated, reason = self._terminate()
-            scale = self.reward_scale
-            if scale != 1.0:
-                reward, terms = reward * scale, {k: v * scale for k, v in terms.items()}
         if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
             reward = self.failure_penalty
             terms = {"failure": reward}

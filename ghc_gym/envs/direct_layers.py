@@ -15,8 +15,9 @@ episode, termination and penalty stay those of the env; only the action differs.
 ======================  ===================================================================
 
 Every layer takes ``transition_time`` [s]: a new command is reached along the profile of eq. 15
-(``0.5 - 0.5 cos``) over that time, evaluated at every control tick (0: at once; with one control
-tick per step it must be 0, see :func:`~ghc_gym.envs.action_layers.check_transition`). An action
+(``0.5 - 0.5 cos``) over that time, evaluated at every control tick (0: at once). Every action
+restarts the ramp and a step's first tick applies its start, so with one control tick per step it
+must be 0 (:func:`~ghc_gym.envs.action_layers.check_transition`). An action
 outside ``[-1, 1]`` is clipped and ``info["action_clipped"]`` says so.
 
 The PD's compensation uses the controller's nominal robot model (never MuJoCo's), so a mismatch
@@ -39,6 +40,8 @@ __all__ = ["JointTargetLayer", "TaskTargetLayer", "TorqueLayer"]
 
 #: Default joint PD: natural frequency [rad/s] with the nominal inertia (critically damped).
 DEFAULT_PD_FREQUENCY = 10.0
+#: Largest ``frequency * control period`` of the joint PD (a margin of 2 below discrete instability).
+MAX_FREQUENCY_TICKS = 0.5
 #: Default largest speed [rad/s] of the joint-target layer's target.
 DEFAULT_MAX_SPEED = 1.0
 #: Default bound of the task-target offset [m].
@@ -63,14 +66,22 @@ class _RampLayer(ActionLayer):
     def __init__(self, context: ActionContext, size: int, **options: Any) -> None:
         super().__init__(context, **options)
         opts = {**self.option_defaults, **options}
-        self.transition_time = check_transition(
-            context, check_real("transition_time", opts["transition_time"], low=0.0, unit="s")
-        )
+        self.transition_time = opts["transition_time"]
         self._space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         self._from = np.zeros(size)
         self._to = np.zeros(size)
         self._start = 0.0
         self._command = np.zeros(size)
+
+    @property
+    def transition_time(self) -> float:
+        """Duration [s] of the ramp to a new command (checked when set: :func:`check_transition`)."""
+        return self._transition_time
+
+    @transition_time.setter
+    def transition_time(self, value: float) -> None:
+        value = check_real("transition_time", value, low=0.0, unit="s")
+        self._transition_time = check_transition(self.context, value)
 
     @property
     def action_space(self) -> spaces.Box:
@@ -105,7 +116,7 @@ class _RampLayer(ActionLayer):
 
     def _ramp(self, time: float) -> np.ndarray:
         """The command in ``[-1, 1]^k`` at ``time`` [s]."""
-        s = transition_profile(time - self._start, self.transition_time)
+        s = transition_profile(time - self._start, self._transition_time)
         self._command = self._to if s >= 1.0 else self._from + (self._to - self._from) * s
         return self._command
 
@@ -125,7 +136,7 @@ class _RampLayer(ActionLayer):
         self._to = np.array(state["to"], dtype=float)
         self._command = np.array(state["command"], dtype=float)
         self._start = float(state["start"])
-        self.transition_time = check_real("transition_time", state["transition_time"], low=0.0, unit="s")
+        self.transition_time = state["transition_time"]
 
 
 class TorqueLayer(_RampLayer):
@@ -173,11 +184,11 @@ class JointTargetLayer(_RampLayer):
     are left to the gains and ``max_speed``.
 
     Options: ``transition_time`` [s]; ``max_speed`` [rad/s] (default 1); ``frequency`` [rad/s]
-    (default 10); ``kp`` [N m/rad] and ``kd`` [N m s/rad], scalars or one per joint. By default
-    each joint is a critically damped oscillator of natural frequency ``w = frequency`` with its
-    nominal inertia at the episode's start posture: ``kp = w^2 M_jj(q0)``, ``kd = 2 w M_jj(q0)``
-    (fixed gains would be stiff on the heavy joints and unstable at the control rate on the light
-    wrist). Given ``kp`` or ``kd`` replace the default ones.
+    (default 10, at most ``0.5 / control period``); ``kp`` [N m/rad] and ``kd`` [N m s/rad],
+    scalars or one per joint. By default each joint is a critically damped oscillator of natural
+    frequency ``w = frequency`` with its nominal inertia at the episode's start posture: ``kp = w^2
+    M_jj(q0)``, ``kd = 2 w M_jj(q0)`` (fixed gains would be stiff on the heavy joints and unstable
+    at the control rate on the light wrist). Given ``kp`` or ``kd`` replace the default ones.
     """
 
     name = "joint_target"
@@ -199,7 +210,15 @@ class JointTargetLayer(_RampLayer):
         opts = {**self.option_defaults, **options}
         self._tau_max = np.asarray(context.tau_max, dtype=float)
         self.max_speed = check_real("max_speed", opts["max_speed"], low=0.0, low_open=True, unit="rad/s")
-        self.frequency = check_real("frequency", opts["frequency"], low=0.0, low_open=True, unit="rad/s")
+        # kd dt / M = 2 w dt: past w dt = 0.5 the explicit PD loses its damping margin at the tick
+        self.frequency = check_real(
+            "frequency",
+            opts["frequency"],
+            low=0.0,
+            low_open=True,
+            high=MAX_FREQUENCY_TICKS / context.control_period,
+            unit="rad/s",
+        )
         self._kp_given = None if opts["kp"] is None else _per_joint("kp", opts["kp"], n, "N m/rad")
         self._kd_given = None if opts["kd"] is None else _per_joint("kd", opts["kd"], n, "N m s/rad")
         self.kp, self.kd = self._gains(np.ones(n))
