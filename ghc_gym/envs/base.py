@@ -450,15 +450,18 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             tau, failure = self._tick_torque(alpha, record)
             if failure:
                 break
-            record.tau_ratio = max(record.tau_ratio, *map(abs, (tau * self._inverse_tau_max).tolist()))
-            tau = delayed(tau)
-            failure = checked_step(tau)
-            if failure:
+            applied = delayed(tau)
+            failure = checked_step(applied)
+            if failure:  # the tick's command still counts in the step's torque ratio
+                record.tau_ratio = float(np.abs(tau * self._inverse_tau_max).max())
                 break
-            ticks.add(tau, sim.q, sim.v, sim.qacc)
+            ticks.add(applied, *sim.joint_views(), tau)
             self._after_tick()
             if unsafe is not None and unsafe()[0]:
                 break  # the step ends at the first unsafe tick (the outcome terminates it)
+        if ticks.count:  # the largest |tau| / tau_max commanded in the step
+            ratio = float(np.abs(ticks.commanded * self._inverse_tau_max).max())
+            record.tau_ratio = max(record.tau_ratio, ratio)
         smoothness, meter = self.smoothness, self.limit_meter
         smoothness.add_step(ticks.tau, ticks.qacc)
         meter.add_step(ticks.tau, ticks.q, ticks.v)

@@ -109,15 +109,17 @@ class FailureMonitor:
         np.copyto(qpos, data.qpos)
         np.copyto(qvel, data.qvel)
         time = data.time
-        before = data.warning.number[_UNSTABLE_SLICE].tolist()
+        counts = data.warning.number  # a view of MuJoCo's counters: read before and after
+        before = counts[_UNSTABLE_SLICE].tolist()
         self.sim.step(tau)
         failure = ""
-        after = data.warning.number[_UNSTABLE_SLICE].tolist()
+        after = counts[_UNSTABLE_SLICE].tolist()
         if after != before:
             grown = [w for w, a, b in zip(UNSTABLE_WARNINGS, after, before, strict=True) if a > b]
             names = ", ".join(w.name for w in grown)
             failure = f"unstable simulation: MuJoCo reported {names} and reset its data"
-        elif not math.isfinite(float(data.qpos.dot(data.qpos) + data.qvel.dot(data.qvel))):
+        elif not math.isfinite(data.qvel.dot(data.qvel)):
+            # The velocities suffice: the positions integrate them (q += dt v) from finite values.
             failure = "non-finite state"
         if failure:
             data.qpos[:], data.qvel[:], data.time = qpos, qvel, time

@@ -227,7 +227,7 @@ class KukaForceEnv(GHCEnv):
         self._ee_task.set_measured_force(self.measured_force)
 
     def _contact(self):
-        if not np.any(self._wrench):
+        if not self._wrench.any():
             return None
         # Only the normal force enters the controller's equation of motion. With the friction in
         # it too, the controller would cancel the friction every tick, the friction would grow in

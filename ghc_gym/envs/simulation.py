@@ -62,6 +62,13 @@ def _add_decor(spec: mujoco.MjSpec) -> None:
     )
 
 
+def _selector(indices: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive indices (its reads are views, cheaper per tick), else the indices."""
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return np.array(indices)
+
+
 class Simulation:
     """A MuJoCo simulation of one robot of the suite.
 
@@ -96,15 +103,16 @@ class Simulation:
         self.limits = self.spec.limits(self.preset)
         self.n = self.spec.n_joints
         joint_ids = [self.model.joint(f"joint{j + 1}").id for j in range(self.n)]
-        self._qpos = np.array([self.model.jnt_qposadr[j] for j in joint_ids])
-        self._qvel = np.array([self.model.jnt_dofadr[j] for j in joint_ids])
-        self._act = np.array([self.model.actuator(f"joint{j + 1}").id for j in range(self.n)])
+        self._qpos = _selector([self.model.jnt_qposadr[j] for j in joint_ids])
+        self._qvel = _selector([self.model.jnt_dofadr[j] for j in joint_ids])
+        self._act = _selector([self.model.actuator(f"joint{j + 1}").id for j in range(self.n)])
         self.model.actuator_ctrlrange[self._act, 0] = -self.limits.tau_max
         self.model.actuator_ctrlrange[self._act, 1] = self.limits.tau_max
         self.data = mujoco.MjData(self.model)
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self._force6 = np.zeros(6)
+        self._ids: dict[tuple[str, str], int] = {}
 
     @property
     def dt(self) -> float:
@@ -119,12 +127,20 @@ class Simulation:
     @property
     def q(self) -> np.ndarray:
         """``(n,)`` joint positions [rad] (a copy)."""
-        return self.data.qpos[self._qpos]  # fancy indexing: a copy
+        return self.data.qpos[self._qpos].copy()
 
     @property
     def v(self) -> np.ndarray:
         """``(n,)`` joint velocities [rad/s] (a copy)."""
-        return self.data.qvel[self._qvel]  # fancy indexing: a copy
+        return self.data.qvel[self._qvel].copy()
+
+    def joint_views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, v, qacc)`` of the robot's joints: views of MuJoCo's data (copies if not contiguous).
+
+        To read at once, never to keep or write.
+        """
+        d = self.data
+        return d.qpos[self._qpos], d.qvel[self._qvel], d.qacc[self._qvel]
 
     @property
     def qacc(self) -> np.ndarray:
@@ -160,19 +176,27 @@ class Simulation:
         """Recompute derived quantities after changing the state or mocap bodies by hand."""
         mujoco.mj_forward(self.model, self.data)
 
+    def _id(self, kind: str, name: str) -> int:
+        """The id of the ``kind`` (``"site"``, ``"geom"``) named ``name``, looked up once (~1 us)."""
+        key = (kind, name)
+        found = self._ids.get(key)
+        if found is None:
+            found = self._ids[key] = getattr(self.model, kind)(name).id
+        return found
+
     def site_position(self, name: str) -> np.ndarray:
         """World position of a site [m] (a copy)."""
-        return self.data.site(name).xpos.copy()
+        return self.data.site_xpos[self._id("site", name)].copy()
 
     def site_jacobian(self, name: str) -> np.ndarray:
         """``(3, n)`` translational Jacobian of a site in world axes, for the robot's joints."""
         jacp = np.zeros((3, self.model.nv))
-        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.model.site(name).id)
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self._id("site", name))
         return jacp[:, self._qvel]
 
     def contact_force(self, geom: str) -> np.ndarray:
         """Total force that contacts apply *on* ``geom``, in world axes [N]."""
-        gid = self.model.geom(geom).id
+        gid = self._id("geom", geom)
         total = np.zeros(3)
         data = self.data
         for k in range(data.ncon):
