@@ -35,9 +35,10 @@ from ghc_gym.envs.hooks import EnvHooks
 from ghc_gym.envs.layers import ACTION_MODES, make_action_layer, resolve_action
 from ghc_gym.envs.limit_meter import LimitMeter
 from ghc_gym.envs.observation import OBS_TIME_BOUND, ObsEntry, ObservationLayout, TaskErrors, state_entries
+from ghc_gym.envs.outcome import failure_penalty, reward_scale, step_outcome
 from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_state
 from ghc_gym.envs.simulation import Simulation
-from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM, SmoothnessMeter
+from ghc_gym.envs.smoothness import SmoothnessMeter
 from ghc_gym.envs.state import capture_state, restore_state
 from ghc_gym.envs.tick_log import TickLog
 from ghc_gym.envs.validation import (
@@ -107,15 +108,10 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
-        reward_period: the time [s] one step's reward stands for (None, the class default: a step,
-            whatever its length). Given, the env's own reward terms, which sample the state at the
-            step's end (task errors, collisions), are scaled by ``control_substeps * timestep /
-            reward_period``, so that returns at different decision rates compare: an episode's
-            return is then its rewards per ``reward_period`` of simulated time. The ``torque_rate``
-            term is a total variation over the step's control ticks, already independent of the
-            decision rate, and is not scaled; the failure penalty follows (the lowest step reward
-            times the step limit). The ``-v2`` ids register 0.1 s, their decision period: their
-            rewards are unchanged, and a ``-v2`` env made at another rate keeps their units.
+        reward_period: the time [s] one step's reward stands for (None: a step, whatever its
+            length); the env's own terms are scaled by ``control_substeps * timestep /
+            reward_period`` so that returns compare across decision rates
+            (:mod:`~ghc_gym.envs.outcome`). The ``-v2`` ids register 0.1 s, their decision period.
         mass_mismatch: each link's mass and inertia in MuJoCo scaled by a factor from
             ``U[1 - m, 1 + m]`` per episode (default 0: off; :mod:`~ghc_gym.envs.conditions`).
         joint_damping: viscous damping [N m s/rad] added to every joint in MuJoCo.
@@ -367,19 +363,13 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        worst = self._worst_step_reward() * self.reward_scale - self.torque_rate_weight * MAX_TORQUE_RATE_TERM
-        return worst * self.episode_limit
+        scale = self.reward_scale
+        return failure_penalty(self._worst_step_reward(), scale, self.torque_rate_weight, self.episode_limit)
 
     @property
     def reward_scale(self) -> float:
-        """The factor of the env's own reward terms: ``decision period / reward_period`` (1 without one).
-
-        Exactly 1.0 when the two periods agree to 1e-9 (so that the ``-v2`` rewards are unchanged).
-        """
-        if self.reward_period is None:
-            return 1.0
-        ratio = self.control_substeps * self.sim.dt / self.reward_period
-        return 1.0 if abs(ratio - 1.0) < 1e-9 else ratio
+        """The factor of the env's own reward terms (:func:`~ghc_gym.envs.outcome.reward_scale`)."""
+        return reward_scale(self.control_substeps * self.sim.dt, self.reward_period)
 
     def encode_action(self, alpha: np.ndarray | str) -> Any:
         """The action that commands the hierarchy ``alpha`` (a string such as ``"1>2>3"`` or a matrix).
@@ -547,31 +537,8 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
                 task.target = target
 
     def _outcome(self, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
-        """``(reward, terms, terminated, truncated, reason)`` of a step; an early end pays the penalty.
-
-        A failure (``failure``, or a non-finite state) truncates; an unsafe state or the env's own
-        condition terminates.
-        """
-        if failure:
-            terminated, reason = False, failure
-            reward, terms = 0.0, {}
-        else:
-            reward, terms = self._reward()
-            scale = self.reward_scale
-            if scale != 1.0:  # the env's terms sample the step's end: per reward_period
-                reward, terms = reward * scale, {k: v * scale for k, v in terms.items()}
-            if self.torque_rate_weight > 0.0:  # a total variation over the ticks: per time already
-                terms = {**terms, "torque_rate": self.smoothness.term(self.torque_rate_weight)}
-                reward += terms["torque_rate"]
-            terminated, reason = self.failures.unsafe()
-            if reason == "non-finite state":  # a failure, not a state of the task
-                terminated = False
-            elif not terminated:
-                terminated, reason = self._terminate()
-        if reason:  # an episode that ends before its limit pays the failure penalty (never profits)
-            reward = self.failure_penalty
-            terms = {"failure": reward}
-        return reward, terms, terminated, bool(reason) and not terminated, reason
+        """The step's reward, terms and end (:func:`~ghc_gym.envs.outcome.step_outcome`)."""
+        return step_outcome(self, failure)
 
     # ------------------------------------------------------------------ reset options
     def _reset_hierarchy(
