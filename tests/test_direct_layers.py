@@ -248,3 +248,23 @@ def test_held_priorities_advance_a_transition_at_one_tick_per_step():
     target = env.unwrapped.action_layer._alpha_to
     assert np.abs(alphas[0] - target).max() > 0.1  # the first tick applies the start
     np.testing.assert_allclose(alphas[-1], target, atol=1e-12)  # reached while held
+
+
+def test_a_zero_torque_runs_to_the_limit_where_a_small_constant_one_fails_at_once():
+    """On the paper preset (no gravity, light wrist) holding still is safe, 0.3 N m on every joint
+    is not: the torque layer's tuning found no policy better than the failure penalty."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="torque")
+    returns = []
+    for seed in (500, 501, 502):
+        env.reset(seed=seed)
+        total, steps, done = 0.0, 0, False
+        while not done:
+            _, reward, terminated, truncated, info = env.step(np.zeros(7, dtype=np.float32))
+            total, steps, done = total + reward, steps + 1, terminated or truncated
+        assert steps == env.spec.max_episode_steps and "termination_reason" not in info
+        returns.append(total)
+    penalty = env.unwrapped.failure_penalty
+    assert max(returns) < 0.0 and min(returns) > 0.2 * penalty  # 5x better than failing
+    env.reset(seed=500)
+    *_, terminated, _, info = env.step(np.full(7, 0.2, dtype=np.float32))
+    assert terminated and info["termination_reason"] == "joint velocity far beyond its bound"
