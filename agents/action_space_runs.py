@@ -27,7 +27,9 @@ import gymnasium as gym
 
 import ghc_gym  # noqa: F401  (registers the ids)
 from ghc_gym.controller.priorities import parse_hierarchy
-from ghc_gym.training.config import default_conf_file, load_hyperparams
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import tune_layer  # noqa: E402  (agents/tune_layer.py: the tuned set-ups are built in one place)
 
 TUNING = Path("agents/results/action_spaces/tuning/ghc_gym-KukaObstacle-v2")
 #: Where the runs go: ``<log folder>/<layer>/ppo/<env>_<k>``.
@@ -68,27 +70,19 @@ def best_trial(layer: str, tuning: Path = TUNING) -> dict[str, Any]:
 def train_command(
     env_id: str, layer: str, seeds: list[int], steps: int | None, tuning: Path = TUNING
 ) -> list[str]:
-    """The ``ghc-gym train`` command line of ``layer``'s tuned settings on ``env_id``."""
-    best = best_trial(layer, tuning)
-    params, kwargs = best["params"], dict(best["env_kwargs"])
-    period = 0.004 * kwargs["control_substeps"]
-    if "action_options" in kwargs and "hierarchy" in kwargs["action_options"]:
+    """The ``ghc-gym train`` command line of ``layer``'s tuned settings on ``env_id``.
+
+    The env set-up and PPO's values come from the tuner's own :func:`tune_layer.setup` and
+    :func:`tune_layer.ppo_arguments`, evaluated for ``env_id``.
+    """
+    params = best_trial(layer, tuning)["params"]
+    kwargs, episode = tune_layer.setup(env_id, layer, params)
+    if "hierarchy" in kwargs.get("action_options", {}):
         names = tuple(gym.make(env_id).unwrapped.task_names)
-        options = dict(kwargs["action_options"])
-        options["hierarchy"] = carry_hierarchy(options["hierarchy"], names)
-        kwargs["action_options"] = options
-    registered = gym.spec(env_id).max_episode_steps
-    episode = round(registered * 0.1 / period)
-    policy_kwargs = dict(load_hyperparams(default_conf_file("ppo"), env_id).get("policy_kwargs") or {})
-    if "log_std_init" in params:
-        policy_kwargs["log_std_init"] = params["log_std_init"]
+        kwargs["action_options"]["hierarchy"] = carry_hierarchy(kwargs["action_options"]["hierarchy"], names)
+    ppo = tune_layer.ppo_arguments(env_id, params)
     hyper = {
-        "n_steps": params["n_steps"],
-        "batch_size": params["batch_size"],
-        "learning_rate": params["learning_rate"],
-        "ent_coef": params["ent_coef"],
-        "gamma": 1.0 - period / params["horizon"],
-        "policy_kwargs": policy_kwargs,
+        k: ppo[k] for k in ("n_steps", "batch_size", "learning_rate", "ent_coef", "gamma", "policy_kwargs")
     }
     cmd = ["ghc-gym", "train", "--algo", "ppo", "--env", env_id, "--env-kwargs", json.dumps(kwargs)]
     cmd += ["--max-episode-steps", str(episode), "--seed", *map(str, seeds)]
