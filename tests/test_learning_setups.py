@@ -267,3 +267,28 @@ def test_reward_period_none_and_the_registered_period_give_the_same_rewards_bit_
     for k in range(20):
         (_, r_a, *_), (_, r_b, *_) = (env.step(k % 5) for env in envs)
         assert r_a == r_b
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.006])
+def test_the_torque_ratio_is_the_largest_command_of_the_step(delay, monkeypatch):
+    """``max_torque_ratio``: max over the step's ticks of ``|tau| / tau_max`` of the commanded torque
+    (before a delay), recomputed here from the controller's outputs."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", delay=delay)
+    base = env.unwrapped
+    commanded = []
+    compute = type(base.controller).compute
+
+    def spy(self, *args, **kwargs):
+        out = compute(self, *args, **kwargs)
+        commanded.append(np.abs(out.tau * (1.0 / base.sim.limits.tau_max)))  # as the env scales
+        return out
+
+    monkeypatch.setattr(type(base.controller), "compute", spy)
+    env.reset(seed=3)
+    env.action_space.seed(3)
+    for _ in range(6):
+        commanded.clear()
+        *_, info = env.step(env.action_space.sample())
+        assert len(commanded) == base.control_substeps
+        assert info["max_torque_ratio"] == max(float(c.max()) for c in commanded)
+        assert info["max_torque_ratio"] > 0.0
