@@ -159,7 +159,11 @@ class DistanceTask(Task):
     def set_obstacle(
         self, position: Sequence[float] | np.ndarray, velocity: Sequence[float] | np.ndarray | None = None
     ) -> None:
-        """Set the obstacle's centre [m] and velocity [m/s]."""
+        """Set the obstacle's centre [m] and velocity [m/s].
+
+        Both are copies the task owns and reads at every tick: an owner that moves the obstacle
+        every tick may write finite values into them in place instead (as the obstacle env does).
+        """
         self.obstacle = _vector(position, 3, "obstacle position")
         self.obstacle_velocity = (
             np.zeros(3) if velocity is None else _vector(velocity, 3, "obstacle velocity")

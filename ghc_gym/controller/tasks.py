@@ -200,6 +200,10 @@ class FramePositionTask(Task):
     ) -> None:
         """Set the target (3-D, world axes); velocity and acceleration are the feed-forward.
 
+        The three arrays are copies the task owns and reads at every tick: an owner that moves
+        the target every tick may write finite values into them in place instead (as the
+        lemniscate env does), which skips the copies and checks.
+
         Args:
             position: ``(3,)`` target position [m].
             velocity: ``(3,)`` target velocity [m/s], zero if None.
