@@ -60,8 +60,7 @@ MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 0.01
 MAX_POLICY_PERIOD = 1.0
 #: Largest rendered frame side [px].
 MAX_FRAME_SIZE = 8192
-#: The hierarchy layer's default choices on the three-task envs: every strict order, and the
-#: first or the second task alone above the third (the other deleted).
+#: The hierarchy layer's default choices (three-task envs): every strict order, 1 or 2 alone above 3.
 HIERARCHY_CHOICES = ("1>2>3", "1>3>2", "2>1>3", "2>3>1", "3>1>2", "3>2>1", "1>3", "2>3")
 
 
@@ -141,8 +140,12 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
     ended episode is clipped into the observation space if it left it
     (``info["observation_clipped"]``).
 
-    **Versions** (:mod:`~ghc_gym.envs.registration`; each env's docstring has its history): ``-v2``
-    registers the learning set-up on the class, ``-v1`` is the class defaults.
+    **Versions**: ``-v2`` registers :data:`~ghc_gym.envs.registration.LEARNING_SETUP`: 250 Hz
+    control, a decision every 0.1 s, ``action="hierarchies"`` over :attr:`hierarchy_choices` with
+    an eq. 15 transition of 0.1 s, the ``torque_rate`` term (weight 0.03) and rewards per 0.1 s,
+    episodes as long in seconds as ``-v1``'s: the class defaults (1 kHz control, 20 ms decisions,
+    continuous priorities). Against ``-v0``, ``-v1`` ends the observation with the time, pays
+    :attr:`failure_penalty` on an early end, truncates on failures and checks every argument.
 
     **State** (:mod:`~ghc_gym.envs.state`): :meth:`get_state` and :meth:`set_state` continue
     bit-identically; ``reset(options={"qpos": ..., "qvel": ...})`` chooses the start state.

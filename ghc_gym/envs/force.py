@@ -117,17 +117,9 @@ class KukaForceEnv(GHCEnv):
     distance from the base axis: 2.5 N under ``paper`` at the default target);
     ``contact_threshold`` in (0, desired_force); ``reward_weights`` non-negative, not all 0.
 
-    **Version history.** ``-v2`` (current): registered with the learning set-up
-    (:data:`~ghc_gym.envs.registration.LEARNING_SETUP`): 250 Hz control (``timestep=0.004``), a
-    decision every 0.1 s (``control_substeps=25``), ``action="hierarchies"`` over
-    :data:`~ghc_gym.envs.base.HIERARCHY_CHOICES` (action ``k`` commands the ``k``-th) with an eq.
-    15 transition of 0.1 s, and the reward's ``torque_rate`` term (weight 0.03,
-    :mod:`~ghc_gym.envs.smoothness`), rewards per 0.1 s of simulated time (``reward_period``:
-    unchanged at the registered rate, the same units at another ``control_substeps``); 100 steps
-    (10 s, as before). ``-v1``: the class defaults (1 kHz control, a decision every 20 ms,
-    continuous priorities, no torque-rate term); the observation ends with the time since the reset
-    [s]; an episode that ends early pays ``failure_penalty``; failures truncate; every argument is
-    checked (see :class:`~ghc_gym.envs.base.GHCEnv`). ``-v0``: first release, without these.
+    **Version history.** ``-v2`` (current): the learning set-up of every ``-v2`` id
+    (:class:`~ghc_gym.envs.base.GHCEnv`, **Versions**); 100 steps (10 s, as before). ``-v1``: the
+    class defaults. ``-v0``: first release (see **Versions**).
     """
 
     default_episode_steps = 500
