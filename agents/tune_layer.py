@@ -49,7 +49,9 @@ import ghc_gym  # noqa: F401  (registers the ids)
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import default_conf_file, load_hyperparams
 
-#: Decision rates [Hz] a trial may choose, on 250 Hz control (timestep 0.004 s).
+#: The ``-v2`` ids' control tick [s] (250 Hz).
+CONTROL_PERIOD = 0.004
+#: Decision rates [Hz] a trial may choose, with their control ticks per decision.
 RATES = {10: 25, 50: 5, 250: 1}
 #: The registered ``-v2`` decision period [s]: episodes keep their duration in its steps.
 UNIT_PERIOD = 0.1
@@ -80,10 +82,15 @@ def sample(trial: optuna.Trial, layer: str) -> dict[str, Any]:
     return s
 
 
+def decision_period(s: dict[str, Any]) -> float:
+    """The decision period [s] of the settings ``s`` (on the 4 ms control tick)."""
+    return CONTROL_PERIOD * RATES[int(s["rate"])]
+
+
 def setup(env_id: str, layer: str, s: dict[str, Any]) -> tuple[dict[str, Any], int]:
     """``(env_kwargs, max_episode_steps)`` of the settings ``s``."""
     substeps = RATES[int(s["rate"])]
-    period = 0.004 * substeps
+    period = decision_period(s)
     # The eq. 15 transition spans the decision period; with one tick per decision there is none.
     transition = period if substeps > 1 else 0.0
     kwargs: dict[str, Any] = {"action": layer, "control_substeps": substeps, "transition_time": transition}
@@ -97,7 +104,7 @@ def setup(env_id: str, layer: str, s: dict[str, Any]) -> tuple[dict[str, Any], i
 def ppo_arguments(env_id: str, s: dict[str, Any]) -> dict[str, Any]:
     """PPO's keyword arguments: the shipped entry with the trial's values."""
     h = load_hyperparams(default_conf_file("ppo"), env_id)
-    period = 0.004 * RATES[int(s["rate"])]
+    period = decision_period(s)
     return {
         "policy": h["policy"],
         "n_steps": int(s["n_steps"]),
@@ -161,10 +168,9 @@ def objective(trial: optuna.Trial, args: argparse.Namespace) -> float:
     n_envs = int(h.get("n_envs", 1))
     venv = DummyVecEnv([lambda: gym.make(args.env, max_episode_steps=steps, **kwargs) for _ in range(n_envs)])
     venv.seed(args.train_seed)
-    norm = VecNormalize(
-        venv, norm_obs=True, norm_reward=True, gamma=1.0 - 0.004 * RATES[int(s["rate"])] / s["horizon"]
-    )
-    model = PPO(env=norm, seed=args.train_seed, device="cpu", verbose=0, **ppo_arguments(args.env, s))
+    ppo = ppo_arguments(args.env, s)
+    norm = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=ppo["gamma"])
+    model = PPO(env=norm, seed=args.train_seed, device="cpu", verbose=0, **ppo)
     scorer = gym.make(args.env, max_episode_steps=steps, **kwargs)
     report = _Report(trial, norm, scorer, args.selection_seeds, args.steps // args.points)
     start = time.perf_counter()
