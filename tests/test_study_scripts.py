@@ -70,3 +70,92 @@ def test_the_training_command_reads_the_best_trial(tmp_path):
     (tmp_path / "torque.json").write_text(json.dumps({"best": None, "trials": []}))
     with pytest.raises(ValueError, match="no complete trial"):
         runs.train_command("ghc_gym/KukaObstacle-v2", "torque", [0], None, tmp_path)
+
+
+curves = _load("action_space_curves")
+study_table = _load("action_space_table")
+
+
+def _fake_run(folder: Path, layer: str, k: int, substeps: int, returns: list[float], rate: float) -> None:
+    """A run folder as ``ghc-gym train`` writes it: config, evaluations every 100 steps, monitors.
+
+    Its two training envs each end an episode of 50 steps every ``50 / rate`` wall seconds.
+    """
+    import numpy as np
+    import yaml
+
+    run = folder / layer / "ppo" / f"ghc_gym-KukaObstacle-v2_{k}"
+    run.mkdir(parents=True)
+    kwargs = {"action": layer, "control_substeps": substeps}
+    (run / "config.yml").write_text(
+        yaml.safe_dump({"algo": "ppo", "env_id": "ghc_gym/KukaObstacle-v2", "env_kwargs": kwargs, "seed": k})
+    )
+    steps = 100 * np.arange(1, len(returns) + 1)
+    results = np.array([[r - 1.0, r + 1.0] for r in returns])  # 2 episodes per evaluation, mean r
+    np.savez(run / "evaluations.npz", timesteps=steps, results=results, ep_lengths=np.ones_like(results))
+    for m in range(2):
+        rows = "".join(f"-1.0,50,{(j + 1) * 50 / rate:.6f}\n" for j in range(20))
+        (run / f"{m}.monitor.csv").write_text('#{"t_start": 0}\nr,l,t\n' + rows)
+
+
+def test_the_curves_put_each_layer_on_env_steps_simulated_time_and_wall_time(tmp_path):
+    _fake_run(tmp_path, "hierarchies", 1, 25, [-500.0, -300.0, -200.0], rate=100.0)
+    _fake_run(tmp_path, "hierarchies", 2, 25, [-700.0, -500.0, -200.0], rate=100.0)
+    _fake_run(tmp_path, "task_target", 1, 5, [-900.0, -800.0, -700.0], rate=50.0)
+    found = curves.collect(tmp_path)
+    runs = found["ghc_gym/KukaObstacle-v2"]
+    assert sorted(runs) == ["hierarchies", "task_target"] and len(runs["hierarchies"]) == 2
+    (h, _), t = runs["hierarchies"], runs["task_target"][0]
+    assert h["decision_rate_hz"] == pytest.approx(10.0) and t["decision_rate_hz"] == pytest.approx(50.0)
+    assert h["sim_s"] == pytest.approx([10.0, 20.0, 30.0])  # 100 steps of 0.1 s
+    assert t["sim_s"] == pytest.approx([2.0, 4.0, 6.0])  # 100 steps of 0.02 s
+    # Two envs, each ending 50 steps every 0.5 s: 100 steps in all take 0.5 s of wall time.
+    assert h["wall_s"] == pytest.approx([0.5, 1.0, 1.5]) and h["wall_source"] == "monitor"
+    assert t["returns"] == pytest.approx([-900.0, -800.0, -700.0])  # the mean of each evaluation
+    path = tmp_path / "curves.png"
+    curves.plot("ghc_gym/KukaObstacle-v2", runs, path)
+    assert path.stat().st_size > 10_000
+
+    # The steps to reach the priority layer's final return (-200, the mean of both seeds' last).
+    assert study_table.final_return(runs, "hierarchies") == pytest.approx(-200.0)
+    assert study_table.steps_to_reach(runs, "hierarchies", -200.0) == 300.0  # means -600, -400, -200
+    assert study_table.steps_to_reach(runs, "hierarchies", -400.0) == 200.0
+    assert study_table.steps_to_reach(runs, "task_target", -200.0) is None
+    assert study_table.steps_to_reach(runs, "task_target", -850.0) == 200.0
+
+
+def test_the_study_table_reads_layers_from_run_paths_and_reports_collision_seconds(tmp_path):
+    spec_h = "sb3:agents/logs/action_spaces/study/hierarchies/ppo/ghc_gym-KukaObstacle-v2_*"
+    spec_t = "sb3:agents/logs/action_spaces/study/task_target/ppo/ghc_gym-KukaObstacle-v2_*"
+    assert study_table.layer_of(spec_h) == "hierarchies" and study_table.layer_of("fixed:2>1>3") is None
+    assert study_table.label("sb3:agents/results/v2/runs/ppo/x_*").startswith("PPO, hierarchies")
+    metrics = {
+        "ended_early": 0.0, "velocity_violations": 3.0, "position_violations": 0.0,
+        "saturated_ticks": 1.0, "energy": 2.0, "jerk": 5.0, "error_ee": 0.01, "collisions": 10.0,
+    }  # fmt: skip
+    setups = {
+        spec_h: {"env_id": "ghc_gym/KukaObstacle-v2", "env_kwargs": {"control_substeps": 25}},
+        spec_t: {"env_id": "ghc_gym/KukaObstacle-v2", "env_kwargs": {"control_substeps": 5}},
+        "fixed:2>1>3": {"env_id": "ghc_gym/KukaObstacle-v2", "env_kwargs": {}},
+    }
+    table = {
+        "env_id": "ghc_gym/KukaObstacle-v2",
+        "seeds": [1000, 1001, 1002, 1003],
+        "results": [{"policy": s, **metrics} for s in setups],
+        "setups": setups,
+        "episode_returns": {
+            spec_h: [[-1.0, -2.0, -3.0, -4.0], [-2.0, -2.0, -2.0, -2.0]],
+            spec_t: [[-5.0, -6.0, -7.0, -8.0], [-6.0, -6.0, -6.0, -6.0]],
+            "fixed:2>1>3": [[-9.0, -9.0, -9.0, -9.0]],
+        },
+    }
+    folder = tmp_path / "KukaObstacle-v2"
+    folder.mkdir()
+    (folder / "results.json").write_text(json.dumps(table))
+    text = study_table.env_section(folder)
+    rows = [line.split(" | ") for line in text.splitlines() if line.startswith("| PPO") or "fixed" in line]
+    assert [r[0] for r in rows] == ["| PPO, hierarchies", "| PPO, task_target", "| `fixed:2>1>3`"]
+    # 10 steps in collision: 1 s at 10 Hz, 0.2 s at 50 Hz.
+    assert rows[0][8] == "1" and rows[1][8] == "0.2" and rows[2][8] == "1"
+    assert rows[2][3] == "-"  # one deterministic row: no interval
+    assert "P(PPO, hierarchies > PPO, task_target) per held-out episode: 1.00" in text
