@@ -11,6 +11,8 @@ Usage::
 
     python agents/action_space_runs.py --env ghc_gym/KukaObstacle-v2 --layer torque --seed 0 1 2
     python agents/action_space_runs.py --env ghc_gym/KukaCrossing-v1 --layer task_target --dry-run
+    python agents/action_space_runs.py --layer torque --seed 0 --env-kwargs '{"preset": "real"}' \
+        --log-folder agents/logs/action_spaces/real
 """
 
 from __future__ import annotations
@@ -68,15 +70,30 @@ def best_trial(layer: str, tuning: Path = TUNING) -> dict[str, Any]:
 
 
 def train_command(
-    env_id: str, layer: str, seeds: list[int], steps: int | None, tuning: Path = TUNING
+    env_id: str,
+    layer: str,
+    seeds: list[int],
+    steps: int | None,
+    tuning: Path = TUNING,
+    extra_kwargs: dict[str, Any] | None = None,
+    log_folder: Path = LOG_FOLDER,
 ) -> list[str]:
     """The ``ghc-gym train`` command line of ``layer``'s tuned settings on ``env_id``.
 
     The env set-up and PPO's values come from the tuner's own :func:`tune_layer.setup` and
-    :func:`tune_layer.ppo_arguments`, evaluated for ``env_id``.
+    :func:`tune_layer.ppo_arguments`, evaluated for ``env_id``. ``extra_kwargs`` (a preset, the
+    conditions of a randomised training) are added to the env's arguments; they may not replace
+    one the tuning chose. The runs go to ``<log_folder>/<layer>/``.
+
+    Raises:
+        ValueError: ``extra_kwargs`` names an argument of the tuned set-up.
     """
     params = best_trial(layer, tuning)["params"]
     kwargs, episode = tune_layer.setup(env_id, layer, params)
+    clash = sorted(set(extra_kwargs or {}) & set(kwargs))
+    if clash:
+        raise ValueError(f"extra_kwargs may not replace the tuned set-up's {clash}")
+    kwargs.update(extra_kwargs or {})
     if "hierarchy" in kwargs.get("action_options", {}):
         names = tuple(gym.make(env_id).unwrapped.task_names)
         kwargs["action_options"]["hierarchy"] = carry_hierarchy(kwargs["action_options"]["hierarchy"], names)
@@ -86,7 +103,7 @@ def train_command(
     }
     cmd = ["ghc-gym", "train", "--algo", "ppo", "--env", env_id, "--env-kwargs", json.dumps(kwargs)]
     cmd += ["--max-episode-steps", str(episode), "--seed", *map(str, seeds)]
-    cmd += ["--log-folder", str(LOG_FOLDER / layer), "--no-progress"]
+    cmd += ["--log-folder", str(log_folder / layer), "--no-progress"]
     cmd += ["--eval-freq", "25000", "--eval-episodes", "5"]
     if steps is not None:
         cmd += ["--total-timesteps", str(steps)]
@@ -104,9 +121,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--steps", type=int, default=None, help="env steps (default: the conf file's)")
     parser.add_argument("--tuning", type=Path, default=TUNING, help="the folder of the tunings' JSON files")
+    parser.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default=None,
+        help='JSON env arguments added to the tuned set-up, e.g. \'{"preset": "real"}\'',
+    )
+    parser.add_argument("--log-folder", type=Path, default=LOG_FOLDER, help="default: %(default)s")
     parser.add_argument("--dry-run", action="store_true", help="print the command only")
     args = parser.parse_args(argv)
-    cmd = train_command(args.env, args.layer, args.seed, args.steps, args.tuning)
+    try:
+        cmd = train_command(
+            args.env, args.layer, args.seed, args.steps, args.tuning, args.env_kwargs, args.log_folder
+        )
+    except ValueError as exc:
+        parser.error(f"--env-kwargs: {exc}")
     print(shlex.join(cmd), flush=True)
     return 0 if args.dry_run else subprocess.call(cmd, stdout=sys.stdout, stderr=sys.stderr)
 

@@ -40,12 +40,18 @@ CONDITIONS = [
 
 
 def short_label(spec: str) -> str:
-    """A legend label: ``PPO (torque)`` for a run of a direct layer, ``PPO (hierarchies)`` else."""
+    """A legend label: ``PPO (torque)`` for a run of a layer (``.../<layer>/ppo/...``).
+
+    A run under ``.../<group>_randomised/`` gets ``, randomised``; another run is
+    ``PPO (hierarchies)``; the rest keep their spec.
+    """
     if not spec.startswith("sb3:"):
         return spec
     parts = spec.split("/")
-    if "action_spaces" in parts:
-        return f"PPO ({parts[parts.index('action_spaces') + 1]})"
+    if "action_spaces" in parts and "ppo" in parts and parts.index("ppo") > parts.index("action_spaces") + 1:
+        layer = parts[parts.index("ppo") - 1]
+        randomised = any(p.endswith("_randomised") for p in parts)
+        return f"PPO ({layer}{', randomised' if randomised else ''})"
     return "PPO (hierarchies)"
 
 
@@ -93,6 +99,13 @@ def main() -> int:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=1000, help="first held-out seed")
     parser.add_argument("--out", required=True)
+    parser.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default={},
+        help="JSON env arguments of the rules and fixed orders (and added to the runs' set-ups), "
+        'e.g. \'{"preset": "real"}\' (default: the registered set-up)',
+    )
     args = parser.parse_args()
     limit_threads()
     conditions = [parse_condition(c) for c in (args.condition or CONDITIONS)]
@@ -102,13 +115,20 @@ def main() -> int:
         conditions,
         out=out,
         env_id=args.env,
-        env_kwargs={},  # the rules and fixed orders in the registered set-up; runs in their own
+        env_kwargs=args.env_kwargs,  # the rules' and fixed orders' set-up; runs keep their own too
         episodes=args.episodes,
         seed=args.seed,
         figures=False,
     )
     plot_mass_mismatch(rows, out / "mass_mismatch.png")
-    command = {"env": args.env, "policies": args.policy, "conditions": args.condition or CONDITIONS}
+    command = {
+        "env": args.env,
+        "env_kwargs": args.env_kwargs,
+        "policies": args.policy,
+        "conditions": args.condition or CONDITIONS,
+        "episodes": args.episodes,
+        "seed": args.seed,
+    }
     (out / "command.json").write_text(json.dumps(command, indent=2))
     print(f"wrote {out}/conditions.md and {out}/mass_mismatch.png")
     return 0

@@ -159,3 +159,21 @@ def test_the_study_table_reads_layers_from_run_paths_and_reports_collision_secon
     assert rows[0][8] == "1" and rows[1][8] == "0.2" and rows[2][8] == "1"
     assert rows[2][3] == "-"  # one deterministic row: no interval
     assert "P(PPO, hierarchies > PPO, task_target) per held-out episode: 1.00" in text
+
+
+def test_extra_env_arguments_join_the_tuned_set_up_but_never_replace_it(tmp_path):
+    best = {"params": {"rate": 10, "n_steps": 512, "batch_size": 64, "learning_rate": 3e-4, "ent_coef": 0.0}}
+    (tmp_path / "hierarchies.json").write_text(
+        json.dumps({"best": best | {"params": best["params"] | {"horizon": 2.0}}})
+    )
+    extra = {"preset": "real", "mass_mismatch": 0.3}
+    cmd = runs.train_command(
+        "ghc_gym/KukaObstacle-v2", "hierarchies", [0], None, tmp_path, extra, tmp_path / "r"
+    )
+    kwargs = json.loads(cmd[cmd.index("--env-kwargs") + 1])
+    assert kwargs["preset"] == "real" and kwargs["mass_mismatch"] == 0.3 and kwargs["control_substeps"] == 25
+    assert cmd[cmd.index("--log-folder") + 1] == str(tmp_path / "r" / "hierarchies")
+    with pytest.raises(ValueError, match=r"control_substeps"):
+        runs.train_command(
+            "ghc_gym/KukaObstacle-v2", "hierarchies", [0], None, tmp_path, {"control_substeps": 5}
+        )

@@ -1,35 +1,49 @@
 #!/usr/bin/env bash
 # The action-space study on one env.
-#   train: PPO in each given layer with its tuned settings (agents/action_space_runs.py), 3 seeds x
-#          300k env steps, one layer after the other. Two of these at once on 2 cores, e.g.
+#   train ENV LAYER...: PPO in each layer with its tuned settings (agents/action_space_runs.py),
+#          3 seeds x 300k env steps, one layer after the other. Two of these at once on 2 cores:
 #            agents/scripts/action_space_study.sh train ghc_gym/KukaObstacle-v2 hierarchies joint_target
 #            agents/scripts/action_space_study.sh train ghc_gym/KukaObstacle-v2 task_target torque
-#   evaluate: every layer's runs, the learning table's PPO (registered set-up), the tuned rule and
-#          the three best fixed orders of the learning table, 10 held-out episodes from seed 1000;
-#          then the learning curves and the tables (agents/results/action_spaces/study/).
-#            agents/scripts/action_space_study.sh evaluate ghc_gym/KukaObstacle-v2
+#   evaluate ENV: every layer's runs, the learning table's PPO (registered set-up), the tuned rule
+#          and the three best fixed orders of the learning table, 10 held-out episodes from seed
+#          1000; then the learning curves and the tables (agents/results/action_spaces/study/).
+#   real ENV LAYER...: under the real preset (gravity, datasheet limits), per layer one PPO (seed 0,
+#          300k steps, the tuned settings) trained nominal and one trained randomised: link masses
+#          and inertias x U[0.7, 1.3] per episode, encoder-like noise 1 mrad and 0.01 rad/s.
+#   conditions ENV: those runs, the tuned rule and the three best fixed orders (chosen under the
+#          real preset on the selection seeds 500-504) under each condition of
+#          agents/action_spaces.py, 10 held-out episodes from seed 1000
+#          (agents/results/action_spaces/real/<EnvName>/).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 mode="$1"; env_id="$2"; shift 2
 name="${env_id#ghc_gym/}"; zoo="${env_id//\//-}"
-study=agents/logs/action_spaces/study
-out=agents/results/action_spaces/study
-if [ "$mode" = train ]; then
-  for layer in "$@"; do
-    python agents/action_space_runs.py --env "$env_id" --layer "$layer" --seed 0 1 2 --steps 300000
-  done
-  exit 0
-fi
-[ "$mode" = evaluate ] || { echo "usage: $0 train|evaluate ENV_ID [LAYER ...]" >&2; exit 2; }
-policies=()
-for layer in hierarchies task_target joint_target torque; do
-  if compgen -G "$study/$layer/ppo/${zoo}_*" > /dev/null; then
-    policies+=(--policy "sb3:$study/$layer/ppo/${zoo}_*")
-  fi
-done
-policies+=(--policy "sb3:agents/results/v2/runs/ppo/${zoo}_*")
-while IFS= read -r spec; do policies+=(--policy "$spec"); done < <(python - "$name" <<'PY'
+logs=agents/logs/action_spaces
+out=agents/results/action_spaces
+randomised='{"preset": "real", "mass_mismatch": 0.3, "q_noise": 0.001, "v_noise": 0.01}'
+layers=(hierarchies task_target joint_target torque)
+case "$mode" in
+  train)
+    for layer in "$@"; do
+      python agents/action_space_runs.py --env "$env_id" --layer "$layer" --seed 0 1 2 --steps 300000
+    done ;;
+  real)
+    for layer in "$@"; do
+      python agents/action_space_runs.py --env "$env_id" --layer "$layer" --seed 0 --steps 300000 \
+        --env-kwargs '{"preset": "real"}' --log-folder "$logs/real"
+      python agents/action_space_runs.py --env "$env_id" --layer "$layer" --seed 0 --steps 300000 \
+        --env-kwargs "$randomised" --log-folder "$logs/real_randomised"
+    done ;;
+  evaluate)
+    policies=()
+    for layer in "${layers[@]}"; do
+      if compgen -G "$logs/study/$layer/ppo/${zoo}_*" > /dev/null; then
+        policies+=(--policy "sb3:$logs/study/$layer/ppo/${zoo}_*")
+      fi
+    done
+    policies+=(--policy "sb3:agents/results/v2/runs/ppo/${zoo}_*")
+    while IFS= read -r spec; do policies+=(--policy "$spec"); done < <(python - "$name" <<'PY'
 import json, sys
 # The tuned rule and the three best fixed orders (distinct returns) of the learning table.
 name = sys.argv[1]
@@ -44,7 +58,40 @@ for r in sorted(table["results"], key=lambda r: -r["iqm"]):
 print("\n".join(fixed))
 PY
 )
-ghc-gym evaluate --env "$env_id" --env-kwargs '{}' --episodes 10 --seed 1000 --no-figures \
-  --out "$out/$name" "${policies[@]}"
-python agents/action_space_curves.py --log-folder "$study" --out "$out"
-python agents/action_space_table.py --results "$out"
+    ghc-gym evaluate --env "$env_id" --env-kwargs '{}' --episodes 10 --seed 1000 --no-figures \
+      --out "$out/study/$name" "${policies[@]}"
+    python agents/action_space_curves.py --log-folder "$logs/study" --out "$out/study"
+    python agents/action_space_table.py --results "$out/study" ;;
+  conditions)
+    policies=()
+    for group in real real_randomised; do
+      for layer in "${layers[@]}"; do
+        if compgen -G "$logs/$group/$layer/ppo/${zoo}_*" > /dev/null; then
+          policies+=(--policy "sb3:$logs/$group/$layer/ppo/${zoo}_*")
+        fi
+      done
+    done
+    while IFS= read -r spec; do policies+=(--policy "$spec"); done < <(python - "$env_id" <<'PY'
+import json, sys
+# The tuned rule, and the three best fixed orders (distinct returns) under the real preset on the
+# selection seeds 500-504.
+import gymnasium as gym
+import ghc_gym  # noqa: F401
+from ghc_gym.training.evaluate import evaluate
+env_id = sys.argv[1]
+print(json.load(open("agents/results/v2/rules/tuned_rules.json"))[env_id]["spec"])
+specs = [f"fixed:{h}" for h in gym.make(env_id).unwrapped.hierarchy_choices]
+rows = evaluate(specs, env_id=env_id, env_kwargs={"preset": "real"}, episodes=5, seed=500, verbose=False)
+fixed, seen = [], set()
+for r in sorted(rows, key=lambda r: -r["iqm"]):
+    if round(r["iqm"], 6) not in seen and len(fixed) < 3:
+        seen.add(round(r["iqm"], 6))
+        fixed.append(r["policy"])
+print("\n".join(fixed))
+PY
+)
+    python agents/action_spaces.py --env "$env_id" --env-kwargs '{"preset": "real"}' \
+      --episodes 10 --seed 1000 --out "$out/real/$name" "${policies[@]}" ;;
+  *)
+    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|conditions ENV_ID" >&2; exit 2 ;;
+esac
