@@ -10,7 +10,7 @@ Reads, per env, the held-out evaluation ``<results>/<EnvName>/results.json`` (wr
   the position range and at the torque bound, the seconds in collision, the energy and the joint
   jerk (both over every control tick), and the mean task errors,
 - for each layer's runs, the env steps at which their mean evaluation curve first reaches the
-  priority layer's final evaluation return, and that as a multiple of the priority layer's own.
+  best fixed order's and the rule's held-out IQM, and that as a multiple of the priority layer's.
 
 Usage::
 
@@ -69,6 +69,42 @@ def steps_to_reach(curves: dict[str, list[dict[str, Any]]], layer: str, target: 
 def final_return(curves: dict[str, list[dict[str, Any]]], layer: str) -> float:
     """The mean over ``layer``'s seeds of their last evaluation return."""
     return float(np.mean([r["returns"][-1] for r in curves[layer]]))
+
+
+def sample_efficiency(
+    curves: dict[str, list[dict[str, Any]]], baselines: list[tuple[str, float]]
+) -> list[str]:
+    """Markdown lines: the env steps of each layer's mean evaluation curve to each baseline's IQM.
+
+    With that as a multiple of the priority layer's steps to the same baseline.
+    """
+    lines = [
+        "",
+        "Env steps until the mean evaluation curve over a layer's seeds (the training's evaluations, "
+        "every 25k steps, 5 episodes each) first reaches a baseline's held-out IQM, and as a multiple of the "
+        f"{PRIORITY_LAYER} layer's:",
+        "",
+        "| layer | decision rate [Hz] | seeds | final evaluation return | "
+        + " | ".join(f"steps to the {name} ({_fmt(value)}) | x" for name, value in baselines)
+        + " |",
+        "|---" * (4 + 2 * len(baselines)) + "|",
+    ]
+    for layer in sorted(curves):
+        runs = curves[layer]
+        budget = min(r["steps"][-1] for r in runs)
+        cells = [layer, f"{runs[0]['decision_rate_hz']:g}", str(len(runs)), _fmt(final_return(curves, layer))]
+        for _, value in baselines:
+            steps = steps_to_reach(curves, layer, value)
+            own = steps_to_reach(curves, PRIORITY_LAYER, value) if PRIORITY_LAYER in curves else None
+            cells.append(_fmt(steps) if steps is not None else f"not in {budget:.0f}")
+            if own is None:
+                cells.append("-")
+            elif steps is None:
+                cells.append(f"> {budget / own:.1f}")
+            else:
+                cells.append(f"{steps / own:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
 
 
 def decision_period(env_id: str, env_kwargs: dict[str, Any]) -> float:
@@ -135,32 +171,16 @@ def env_section(folder: Path) -> str:
                 continue
             poi = probability_of_improvement(scores[priority], scores[spec])
             lines.append(f"- P(PPO, {PRIORITY_LAYER} > {label(spec)}) per held-out episode: {poi:.2f}.")
-    if curves and PRIORITY_LAYER in curves:
-        target = final_return(curves, PRIORITY_LAYER)
-        own = steps_to_reach(curves, PRIORITY_LAYER, target)
-        lines += [
-            "",
-            f"Env steps to reach the {PRIORITY_LAYER} layer's final evaluation return ({_fmt(target)}, "
-            "the mean over its seeds of the training's last evaluation), by the mean evaluation curve "
-            "over each layer's seeds:",
-            "",
-            "| layer | decision rate [Hz] | seeds | steps to reach | x the priority layer's "
-            "| final evaluation return |",
-            "|---|---|---|---|---|---|",
-        ]
-        for layer in sorted(curves):
-            runs = curves[layer]
-            steps = steps_to_reach(curves, layer, target)
-            budget = min(r["steps"][-1] for r in runs)
-            reach = _fmt(steps) if steps is not None else f"not in {budget:.0f}"
-            if not own:
-                ratio = "-"
-            else:
-                ratio = f"{steps / own:.2f}" if steps is not None else f"> {budget / own:.1f}"
-            lines.append(
-                f"| {layer} | {runs[0]['decision_rate_hz']:g} | {len(runs)} | {reach} | {ratio} | "
-                f"{_fmt(final_return(curves, layer))} |"
-            )
+    baselines = []  # (name, held-out IQM): the thresholds of the sample-efficiency table
+    fixed = [spec for spec in rows if spec.startswith("fixed:")]
+    if fixed:
+        best = max(fixed, key=lambda spec: summaries[spec].iqm)
+        baselines.append((f"best fixed order `{best.removeprefix('fixed:')}`", summaries[best].iqm))
+    rule = next((spec for spec in rows if spec.startswith("scripted")), None)
+    if rule is not None:
+        baselines.append((f"rule `{rule}`", summaries[rule].iqm))
+    if curves and baselines:
+        lines += sample_efficiency(curves, baselines)
     return "\n".join(lines) + "\n"
 
 

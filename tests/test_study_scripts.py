@@ -159,6 +159,17 @@ def test_the_study_table_reads_layers_from_run_paths_and_reports_collision_secon
     assert rows[0][8] == "1" and rows[1][8] == "0.2" and rows[2][8] == "1"
     assert rows[2][3] == "-"  # one deterministic row: no interval
     assert "P(PPO, hierarchies > PPO, task_target) per held-out episode: 1.00" in text
+    # With curves: the steps to the best fixed order's IQM (-9) and as a multiple of the priority
+    # layer's (hierarchies reach it at 200 steps, task targets at 300).
+    curves = {
+        "hierarchies": [{"steps": [100, 200, 300], "returns": [-20.0, -8.0, -2.0], "decision_rate_hz": 10.0}],
+        "task_target": [
+            {"steps": [100, 200, 300], "returns": [-30.0, -12.0, -9.0], "decision_rate_hz": 50.0}
+        ],
+    }
+    lines = study_table.sample_efficiency(curves, [("best fixed", -9.0), ("rule", -2.0)])
+    assert lines[-2].split(" | ")[3:] == ["-2", "200", "1.00", "300", "1.00 |"]
+    assert lines[-1].split(" | ")[3:] == ["-9", "300", "1.50", "not in 300", "> 1.0 |"]
 
 
 def test_extra_env_arguments_join_the_tuned_set_up_but_never_replace_it(tmp_path):
