@@ -10,7 +10,9 @@ the evaluation return (mean and std over seeds) of each layer against three cloc
 - wall time [s], from the monitor files (the time at which the training envs had taken that many
   steps in all); without them, from ``timing.json`` at the run's mean rate.
 
-The returns are per 0.1 s of simulated time at every rate (``reward_period``). Writes
+The returns are per 0.1 s of simulated time at every rate (``reward_period``). Where the env's
+held-out evaluation ``<out>/<EnvName>/results.json`` exists, the rule's and the best fixed order's
+IQM are drawn as dashed lines. Writes
 ``<out>/learning_curves_<EnvName>.png`` and ``<out>/curves_<EnvName>.json`` (the points plotted).
 
 Usage::
@@ -29,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ghc_gym.plotting import pyplot, save
+from ghc_gym.plotting import pyplot
 from ghc_gym.training.config import env_name
 from ghc_gym.training.train import read_run_config
 
@@ -90,8 +92,35 @@ def collect(log_folder: Path) -> dict[str, dict[str, list[dict]]]:
     return {env: dict(layers) for env, layers in out.items()}
 
 
-def plot(env_id: str, layers: dict[str, list[dict]], path: Path) -> None:
-    """Three panels: the mean return over seeds (line) +- std (band) per layer against each clock."""
+def held_out_baselines(results: Path) -> list[tuple[str, float]]:
+    """The rule's and the best fixed order's held-out IQM from an evaluation's ``results.json``.
+
+    Empty if the file does not exist.
+    """
+    if not results.is_file():
+        return []
+    rows = {r["policy"]: r["iqm"] for r in json.loads(results.read_text())["results"]}
+    out = []
+    fixed = [p for p in rows if p.startswith("fixed:")]
+    if fixed:
+        best = max(fixed, key=rows.get)
+        out.append((f"best fixed order {best.removeprefix('fixed:')} (held-out IQM)", rows[best]))
+    out += [
+        (f"rule {p.removeprefix('scripted:')} (held-out IQM)", rows[p])
+        for p in rows
+        if p.startswith("scripted")
+    ]
+    return out
+
+
+def plot(
+    env_id: str, layers: dict[str, list[dict]], path: Path, baselines: list[tuple[str, float]] = ()
+) -> None:
+    """Three panels: the mean return over seeds (line) +- std (band) per layer against each clock.
+
+    The returns span from a few hundred to the failure penalty's -12,000: the axis is symmetric-log.
+    ``baselines`` (label, return) are drawn as dashed lines.
+    """
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), sharey=True)
     for layer, runs in sorted(layers.items()):
@@ -105,12 +134,22 @@ def plot(env_id: str, layers: dict[str, list[dict]], path: Path) -> None:
             (line,) = ax.plot(x, mean, marker="o", markersize=3, label=label)
             ax.fill_between(x, mean - std, mean + std, alpha=0.2, color=line.get_color())
     for ax, (_, name) in zip(axes, CLOCKS, strict=True):
+        for k, (label, value) in enumerate(baselines):
+            ax.axhline(value, color="0.3", linestyle=("--", ":")[k % 2], linewidth=1, label=label)
         ax.set_xlabel(name)
+        ax.set_yscale("symlog", linthresh=100.0)
+        ax.set_ylim(top=0.0)  # every return is a penalty
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("evaluation return (rewards per 0.1 s; mean +- std over seeds)")
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"{env_id}: PPO in each action layer, against env steps, simulated time and wall time")
-    save(fig, path)
+    axes[0].set_ylabel("evaluation return [-] (symmetric log scale)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle(
+        f"{env_id}: PPO in each action layer (mean +- std over seeds; rewards per 0.1 s), "
+        "against env steps, simulated time and wall time"
+    )
+    fig.tight_layout(rect=(0, 0.12, 1, 1))  # room for the legend below the panels
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         stem = env_name(env_id)
         out = args.out / stem
         out.mkdir(parents=True, exist_ok=True)
-        plot(env_id, layers, out / f"learning_curves_{stem}.png")
+        plot(env_id, layers, out / f"learning_curves_{stem}.png", held_out_baselines(out / "results.json"))
         (out / f"curves_{stem}.json").write_text(json.dumps(layers, indent=1))
         print(f"wrote {out / f'learning_curves_{stem}.png'}")
     return 0
