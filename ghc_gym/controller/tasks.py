@@ -425,7 +425,7 @@ class ForceTask(Task):
     def set_measured_force(self, force: float) -> None:
         """Set the measured force the robot exerts along ``direction`` [N]."""
         value = float(force)
-        if not np.isfinite(value):
+        if not math.isfinite(value):
             raise ValueError(f"measured force must be finite, got {force!r}")
         self.measured_force = value
 

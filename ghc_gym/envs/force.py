@@ -219,7 +219,8 @@ class KukaForceEnv(GHCEnv):
         self._ee_task.set_measured_force(self.measured_force)
 
     def _contact(self):
-        if not self._wrench.any():
+        w = self._wrench
+        if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0:  # no contact (cheaper than .any() per tick)
             return None
         # Only the normal force enters the controller's equation of motion. With the friction in
         # it too, the controller would cancel the friction every tick, the friction would grow in
