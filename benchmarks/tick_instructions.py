@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import re
 import shutil
@@ -47,12 +48,18 @@ print(ticks)
 """
 
 
+#: Thread counts of the numerical libraries, set to 1 in the counted process.
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def count(python: str, env_id: str, steps: int) -> tuple[int, int]:
     """``(instructions, control ticks)`` of one callgrind run of ``steps`` random env steps."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", python, "-c", CHILD]
-        done = subprocess.run([*cmd, env_id, str(steps)], capture_output=True, text=True, check=True)
+        # One thread per library: a BLAS thread spin-waiting would add instructions by scheduling.
+        env = os.environ | dict.fromkeys(THREAD_VARIABLES, "1")
+        done = subprocess.run([*cmd, env_id, str(steps)], capture_output=True, text=True, check=True, env=env)
     found = re.findall(r"Collected\s*:\s*(\d+)", done.stderr)
     if not found:
         raise RuntimeError(f"callgrind printed no instruction count:\n{done.stderr[-2000:]}")
