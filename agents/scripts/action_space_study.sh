@@ -7,6 +7,9 @@
 #   evaluate ENV: every layer's runs, the learning table's PPO (registered set-up), the tuned rule
 #          and the three best fixed orders of the learning table, 10 held-out episodes from seed
 #          1000; then the learning curves and the tables (agents/results/action_spaces/study/).
+#   collect ENV: copy every layer's runs into agents/results/action_spaces/study/runs/ (their
+#          configurations, evaluations and timings; the final model of the seed with the best
+#          held-out mean return, from the evaluation above).
 #   real ENV LAYER...: under the real preset (gravity, datasheet limits), per layer one PPO (seed 0,
 #          300k steps, the tuned settings) trained nominal and one trained randomised: link masses
 #          and inertias x U[0.7, 1.3] per episode, encoder-like noise 1 mrad and 0.01 rad/s.
@@ -62,6 +65,26 @@ PY
       --out "$out/study/$name" "${policies[@]}"
     python agents/action_space_curves.py --log-folder "$logs/study" --out "$out/study"
     python agents/action_space_table.py --results "$out/study" ;;
+  collect)
+    for layer in "${layers[@]}"; do
+      compgen -G "$logs/study/$layer/ppo/${zoo}_*" > /dev/null || continue
+      best="$(python - "$out/study/$name/results.json" "sb3:$logs/study/$layer/ppo/${zoo}_*" <<'PY'
+import glob, json, sys
+# The run (in the evaluation's glob order) with the best mean held-out return.
+results, spec = sys.argv[1:]
+returns = json.load(open(results))["episode_returns"][spec]
+runs = sorted(glob.glob(spec.removeprefix("sb3:")))
+assert len(runs) == len(returns), (runs, len(returns))
+means = [sum(r) / len(r) for r in returns]
+print(runs[means.index(max(means))].rsplit("/", 1)[1])
+PY
+)"
+      runs=()
+      for run in "$logs/study/$layer/ppo/${zoo}_"*; do runs+=("ppo/$(basename "$run")"); done
+      agents/scripts/collect.sh --logs "$logs/study/$layer" --dest "$out/study/runs/$layer" \
+        --model "$best" "${runs[@]}"
+      echo "collected $layer: ${runs[*]} (model: $best)"
+    done ;;
   conditions)
     policies=()
     for group in real real_randomised; do
@@ -93,5 +116,5 @@ PY
     python agents/action_spaces.py --env "$env_id" --env-kwargs '{"preset": "real"}' \
       --episodes 10 --seed 1000 --out "$out/real/$name" "${policies[@]}" ;;
   *)
-    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|conditions ENV_ID" >&2; exit 2 ;;
+    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|collect|conditions ENV_ID" >&2; exit 2 ;;
 esac
