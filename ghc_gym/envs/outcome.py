@@ -9,9 +9,12 @@ the lowest reward a step can pay times the step limit, so ending early never pay
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM
+
+if TYPE_CHECKING:  # the env calls this module: a runtime import would be a cycle
+    from ghc_gym.envs.base import GHCEnv
 
 __all__ = ["failure_penalty", "reward_scale", "step_outcome"]
 
@@ -32,7 +35,7 @@ def failure_penalty(worst_env_reward: float, scale: float, torque_rate_weight: f
     return (worst_env_reward * scale - torque_rate_weight * MAX_TORQUE_RATE_TERM) * limit
 
 
-def step_outcome(env: Any, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
+def step_outcome(env: GHCEnv, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
     """``(reward, terms, terminated, truncated, reason)`` of the step ``env`` just took.
 
     A failure (``failure``, or a non-finite state) truncates; an unsafe state or the env's own
