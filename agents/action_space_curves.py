@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -34,6 +35,9 @@ import numpy as np
 from ghc_gym.plotting import pyplot
 from ghc_gym.training.config import env_name
 from ghc_gym.training.train import read_run_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import action_space_table  # noqa: E402  (agents/action_space_table.py: one choice of baselines)
 
 #: The clocks of the three panels: (key, axis label).
 CLOCKS = (("steps", "env steps"), ("sim_s", "simulated time [s]"), ("wall_s", "wall time [s]"))
@@ -99,18 +103,16 @@ def held_out_baselines(results: Path) -> list[tuple[str, float]]:
     """
     if not results.is_file():
         return []
-    rows = {r["policy"]: r["iqm"] for r in json.loads(results.read_text())["results"]}
-    out = []
-    fixed = [p for p in rows if p.startswith("fixed:")]
-    if fixed:
-        best = max(fixed, key=rows.get)
-        out.append((f"best fixed order {best.removeprefix('fixed:')} (held-out IQM)", rows[best]))
-    out += [
-        (f"rule {p.removeprefix('scripted:')} (held-out IQM)", rows[p])
-        for p in rows
-        if p.startswith("scripted")
+    iqms = {r["policy"]: r["iqm"] for r in json.loads(results.read_text())["results"]}
+    return [
+        (
+            f"best fixed order {spec.removeprefix('fixed:')} (held-out IQM)"
+            if spec.startswith("fixed:")
+            else f"rule {spec.removeprefix('scripted:')} (held-out IQM)",
+            iqms[spec],
+        )
+        for spec in action_space_table.baseline_specs(iqms)
     ]
-    return out
 
 
 def plot(

@@ -36,11 +36,33 @@ PRIORITY_LAYER = "hierarchies"
 
 
 def layer_of(spec: str) -> str | None:
-    """The study layer of a policy spec (``sb3:.../study/<layer>/ppo/...``), None for the others."""
+    """The layer of an action-space run's spec (``sb3:.../action_spaces/.../<layer>/ppo/...``).
+
+    None for every other spec (the learning table's runs, rules, fixed orders).
+    """
     parts = spec.split("/")
-    if spec.startswith("sb3:") and "study" in parts and parts.index("study") + 1 < len(parts):
-        return parts[parts.index("study") + 1]
-    return None
+    if not spec.startswith("sb3:") or "action_spaces" not in parts or "ppo" not in parts:
+        return None
+    at = parts.index("ppo")
+    return parts[at - 1] if at > parts.index("action_spaces") + 1 else None
+
+
+def best_distinct(iqms: dict[str, float], prefix: str, k: int) -> list[str]:
+    """The ``k`` specs starting with ``prefix`` of highest IQM, one per distinct IQM.
+
+    Fixed orders that differ only in tasks below an exact one score the same: one stands for them.
+    """
+    out, seen = [], set()
+    for spec in sorted((s for s in iqms if s.startswith(prefix)), key=lambda s: -iqms[s]):
+        if round(iqms[spec], 6) not in seen and len(out) < k:
+            seen.add(round(iqms[spec], 6))
+            out.append(spec)
+    return out
+
+
+def baseline_specs(iqms: dict[str, float]) -> list[str]:
+    """The best fixed order, then the rules (``scripted``), of an evaluation's ``{spec: IQM}``."""
+    return best_distinct(iqms, "fixed:", 1) + [s for s in iqms if s.startswith("scripted")]
 
 
 def label(spec: str) -> str:
@@ -171,14 +193,16 @@ def env_section(folder: Path) -> str:
                 continue
             poi = probability_of_improvement(scores[priority], scores[spec])
             lines.append(f"- P(PPO, {PRIORITY_LAYER} > {label(spec)}) per held-out episode: {poi:.2f}.")
-    baselines = []  # (name, held-out IQM): the thresholds of the sample-efficiency table
-    fixed = [spec for spec in rows if spec.startswith("fixed:")]
-    if fixed:
-        best = max(fixed, key=lambda spec: summaries[spec].iqm)
-        baselines.append((f"best fixed order `{best.removeprefix('fixed:')}`", summaries[best].iqm))
-    rule = next((spec for spec in rows if spec.startswith("scripted")), None)
-    if rule is not None:
-        baselines.append((f"rule `{rule}`", summaries[rule].iqm))
+    iqms = {spec: summaries[spec].iqm for spec in rows}
+    baselines = [  # (name, held-out IQM): the thresholds of the sample-efficiency table
+        (
+            f"best fixed order `{spec.removeprefix('fixed:')}`"
+            if spec.startswith("fixed:")
+            else f"rule `{spec}`",
+            iqms[spec],
+        )
+        for spec in baseline_specs(iqms)
+    ]
     if curves and baselines:
         lines += sample_efficiency(curves, baselines)
     return "\n".join(lines) + "\n"

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -26,6 +27,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ghc_gym.machine import limit_threads  # noqa: E402
 from ghc_gym.training.evaluate import evaluate_conditions, parse_condition  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import action_space_table  # noqa: E402  (agents/action_space_table.py: the layer of a run's spec)
 
 #: One factor at a time (the study's conditions).
 CONDITIONS = [
@@ -47,12 +51,11 @@ def short_label(spec: str) -> str:
     """
     if not spec.startswith("sb3:"):
         return spec
-    parts = spec.split("/")
-    if "action_spaces" in parts and "ppo" in parts and parts.index("ppo") > parts.index("action_spaces") + 1:
-        layer = parts[parts.index("ppo") - 1]
-        randomised = any(p.endswith("_randomised") for p in parts)
-        return f"PPO ({layer}{', randomised' if randomised else ''})"
-    return "PPO (hierarchies)"
+    layer = action_space_table.layer_of(spec)
+    if layer is None:
+        return "PPO (hierarchies)"
+    randomised = any(p.endswith("_randomised") for p in spec.split("/"))
+    return f"PPO ({layer}{', randomised' if randomised else ''})"
 
 
 def plot_mass_mismatch(rows: list[dict], path: Path) -> None:

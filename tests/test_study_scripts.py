@@ -128,6 +128,16 @@ def test_the_study_table_reads_layers_from_run_paths_and_reports_collision_secon
     spec_h = "sb3:agents/logs/action_spaces/study/hierarchies/ppo/ghc_gym-KukaObstacle-v2_*"
     spec_t = "sb3:agents/logs/action_spaces/study/task_target/ppo/ghc_gym-KukaObstacle-v2_*"
     assert study_table.layer_of(spec_h) == "hierarchies" and study_table.layer_of("fixed:2>1>3") is None
+    committed = "sb3:agents/results/action_spaces/study/runs/joint_target/ppo/ghc_gym-KukaCrossing-v1_2"
+    assert study_table.layer_of(committed) == "joint_target"
+    assert study_table.layer_of("sb3:agents/logs/action_spaces/real_randomised/torque/ppo/x_*") == "torque"
+    iqms = {"fixed:2>1>3": -9.0, "fixed:2>3>1": -9.0, "fixed:1>2>3": -12.0, "fixed:3>2>1": -20.0}
+    # Equal returns count once: 2>1>3 stands for 2>3>1.
+    assert study_table.best_distinct(iqms, "fixed:", 3) == ["fixed:2>1>3", "fixed:1>2>3", "fixed:3>2>1"]
+    assert study_table.baseline_specs(iqms | {"scripted:near=0.2": -5.0}) == [
+        "fixed:2>1>3",
+        "scripted:near=0.2",
+    ]
     assert study_table.label("sb3:agents/results/v2/runs/ppo/x_*").startswith("PPO, hierarchies")
     metrics = {
         "ended_early": 0.0, "velocity_violations": 3.0, "position_violations": 0.0,

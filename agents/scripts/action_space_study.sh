@@ -48,17 +48,14 @@ case "$mode" in
     policies+=(--policy "sb3:agents/results/v2/runs/ppo/${zoo}_*")
     while IFS= read -r spec; do policies+=(--policy "$spec"); done < <(python - "$name" <<'PY'
 import json, sys
+sys.path.insert(0, "agents")
+from action_space_table import best_distinct
 # The tuned rule and the three best fixed orders (distinct returns) of the learning table.
 name = sys.argv[1]
 rules = json.load(open("agents/results/v2/rules/tuned_rules.json"))
 table = json.load(open(f"agents/results/v2/{name}/results.json"))
 print(rules[table["env_id"]]["spec"])
-fixed, seen = [], set()
-for r in sorted(table["results"], key=lambda r: -r["iqm"]):
-    if r["policy"].startswith("fixed:") and round(r["iqm"], 6) not in seen and len(fixed) < 3:
-        seen.add(round(r["iqm"], 6))
-        fixed.append(r["policy"])
-print("\n".join(fixed))
+print("\n".join(best_distinct({r["policy"]: r["iqm"] for r in table["results"]}, "fixed:", 3)))
 PY
 )
     ghc-gym evaluate --env "$env_id" --env-kwargs '{}' --episodes 10 --seed 1000 --no-figures \
@@ -101,16 +98,13 @@ import json, sys
 import gymnasium as gym
 import ghc_gym  # noqa: F401
 from ghc_gym.training.evaluate import evaluate
+sys.path.insert(0, "agents")
+from action_space_table import best_distinct
 env_id = sys.argv[1]
 print(json.load(open("agents/results/v2/rules/tuned_rules.json"))[env_id]["spec"])
 specs = [f"fixed:{h}" for h in gym.make(env_id).unwrapped.hierarchy_choices]
 rows = evaluate(specs, env_id=env_id, env_kwargs={"preset": "real"}, episodes=5, seed=500, verbose=False)
-fixed, seen = [], set()
-for r in sorted(rows, key=lambda r: -r["iqm"]):
-    if round(r["iqm"], 6) not in seen and len(fixed) < 3:
-        seen.add(round(r["iqm"], 6))
-        fixed.append(r["policy"])
-print("\n".join(fixed))
+print("\n".join(best_distinct({r["policy"]: r["iqm"] for r in rows}, "fixed:", 3)))
 PY
 )
     python agents/action_spaces.py --env "$env_id" --env-kwargs '{"preset": "real"}' \

@@ -199,8 +199,6 @@ class Simulation:
         gid = self._id("geom", geom)
         total = np.zeros(3)
         data = self.data
-        if not data.ncon:
-            return total
         for k in range(data.ncon):
             con = data.contact[k]
             if gid not in (con.geom1, con.geom2):
