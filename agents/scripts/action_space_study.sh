@@ -10,6 +10,9 @@
 #   collect ENV: copy every layer's runs into agents/results/action_spaces/study/runs/ (their
 #          configurations, evaluations and timings; the final model of the seed with the best
 #          held-out mean return, from the evaluation above).
+#   collect-real ENV: copy the real preset's runs (below) into
+#          agents/results/action_spaces/real/runs/{real,real_randomised}/<layer>/, each with its
+#          final model (one seed per layer and group).
 #   real ENV LAYER...: under the real preset (gravity, datasheet limits), per layer one PPO (seed 0,
 #          300k steps, the tuned settings) trained nominal and one trained randomised: link masses
 #          and inertias x U[0.7, 1.3] per episode, encoder-like noise 1 mrad and 0.01 rad/s.
@@ -82,6 +85,19 @@ PY
         --model "$best" "${runs[@]}"
       echo "collected $layer: ${runs[*]} (model: $best)"
     done ;;
+  collect-real)
+    for group in real real_randomised; do
+      for layer in "${layers[@]}"; do
+        compgen -G "$logs/$group/$layer/ppo/${zoo}_*" > /dev/null || continue
+        runs=(); models=()
+        for run in "$logs/$group/$layer/ppo/${zoo}_"*; do
+          runs+=("ppo/$(basename "$run")"); models+=(--model "$(basename "$run")")
+        done
+        agents/scripts/collect.sh --logs "$logs/$group/$layer" --dest "$out/real/runs/$group/$layer" \
+          "${models[@]}" "${runs[@]}"
+        echo "collected $group $layer: ${runs[*]}"
+      done
+    done ;;
   conditions)
     policies=()
     for group in real real_randomised; do
@@ -110,5 +126,5 @@ PY
     python agents/action_spaces.py --env "$env_id" --env-kwargs '{"preset": "real"}' \
       --episodes 10 --seed 1000 --out "$out/real/$name" "${policies[@]}" ;;
   *)
-    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|collect|conditions ENV_ID" >&2; exit 2 ;;
+    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|collect|collect-real|conditions ENV_ID" >&2; exit 2 ;;
 esac
