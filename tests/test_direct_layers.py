@@ -9,7 +9,7 @@ import pytest
 from helpers import record_torques
 
 import ghc_gym  # noqa: F401
-from ghc_gym.envs.direct_layers import DEFAULT_PD_FREQUENCY
+from ghc_gym.envs.direct_layers import DEFAULT_PD_FREQUENCY, joint_inertias
 
 
 def test_torque_layer_scales_clips_reports_and_runs_no_qp(monkeypatch):
@@ -54,8 +54,8 @@ def test_joint_target_layer_holds_moves_by_its_speed_and_applies_the_nominal_pd(
     q0 = env.sim.q
     lim = env.sim.limits
     np.testing.assert_allclose(layer.q_target, q0)
-    # kp and kd as documented: a critically damped oscillator with the nominal inertia at q0
-    inertia = np.diag(env.controller.model.compute(q0, np.zeros(7)).mass_matrix)
+    # kp and kd as documented: a critically damped oscillator with the apparent nominal inertia at q0
+    inertia = 1.0 / np.diag(np.linalg.inv(env.controller.model.compute(q0, np.zeros(7)).mass_matrix))
     np.testing.assert_allclose(layer.kp, DEFAULT_PD_FREQUENCY**2 * inertia)
     np.testing.assert_allclose(layer.kd, 2 * DEFAULT_PD_FREQUENCY * inertia)
     ticks = record_torques(env)
@@ -86,21 +86,72 @@ def test_joint_target_layer_holds_moves_by_its_speed_and_applies_the_nominal_pd(
     assert np.abs(env.sim.q - q0).max() < 0.01
 
 
-@pytest.mark.parametrize("frequency", [3.0, 25.0])
-def test_joint_target_frequency_sets_the_default_gains(frequency):
-    """``kp = w^2 M_jj(q0)``, ``kd = 2 w M_jj(q0)`` with ``w = frequency``; given gains win."""
-    env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"frequency": frequency})
+@pytest.mark.parametrize("frequency, choice", [(3.0, "apparent"), (25.0, "apparent"), (25.0, "diagonal")])
+def test_joint_target_frequency_sets_the_default_gains(frequency, choice):
+    """``kp = w^2 I_j(q0)``, ``kd = 2 w I_j(q0)`` with ``w = frequency``; given gains win."""
+    env = gym.make(
+        "ghc_gym/KukaObstacle-v2",
+        action="joint_target",
+        action_options={"frequency": frequency, "inertia": choice},
+    )
     env = env.unwrapped
     env.reset(seed=3)
-    inertia = np.diag(env.controller.model.compute(env.sim.q, env.sim.v).mass_matrix)
+    m = env.controller.model.compute(env.sim.q, env.sim.v).mass_matrix
+    inertia = np.diag(m) if choice == "diagonal" else 1.0 / np.diag(np.linalg.inv(m))
     np.testing.assert_allclose(env.action_layer.kp, frequency**2 * inertia, rtol=1e-12)
     np.testing.assert_allclose(env.action_layer.kd, 2 * frequency * inertia, rtol=1e-12)
     given = gym.make(
-        "ghc_gym/KukaObstacle-v2", action="joint_target", action_options={"frequency": frequency, "kp": 7.0}
+        "ghc_gym/KukaObstacle-v2",
+        action="joint_target",
+        action_options={"frequency": frequency, "kp": 7.0, "inertia": choice},
     ).unwrapped
     given.reset(seed=3)
     np.testing.assert_array_equal(given.action_layer.kp, np.full(7, 7.0))
     np.testing.assert_allclose(given.action_layer.kd, 2 * frequency * inertia, rtol=1e-12)
+
+
+def test_apparent_inertias_are_below_the_diagonal_and_keep_the_coupled_modes_within_2():
+    """On the start postures ``M^-1 diag(I)`` has eigenvalues in ``(0, 2]`` for the apparent inertias
+    (every eigenvalue of a positive definite matrix scaled to a unit diagonal of its inverse is
+    positive, with 7 as the bound from the trace), against about 13 for ``M_jj``."""
+    env = gym.make("ghc_gym/KukaObstacle-v2", action="joint_target").unwrapped
+    worst = {"apparent": 0.0, "diagonal": 0.0}
+    for seed in range(10):
+        env.reset(seed=seed)
+        m = env.controller.model.compute(env.sim.q, np.zeros(7)).mass_matrix
+        for choice in worst:
+            inertia = joint_inertias(m, choice)
+            eig = np.linalg.eigvals(np.linalg.solve(m, np.diag(inertia))).real
+            assert eig.min() > 0.0
+            worst[choice] = max(worst[choice], eig.max())
+        assert np.all(joint_inertias(m, "apparent") <= joint_inertias(m, "diagonal") * (1 + 1e-12))
+    assert worst["apparent"] < 2.1 and worst["diagonal"] > 10.0
+
+
+@pytest.mark.parametrize("choice, holds", [("apparent", True), ("diagonal", False)])
+def test_the_apparent_inertia_pd_holds_a_zero_action_under_the_real_preset_where_the_diagonal_one_diverges(
+    choice, holds
+):
+    """At the study's tuned 36 rad/s and 250 Hz, under gravity and the datasheet torque bounds: the
+    diagonal ``M_jj`` gains' damping is past the explicit tick's stability on the coupled modes."""
+    env = gym.make(
+        "ghc_gym/KukaObstacle-v2",
+        action="joint_target",
+        preset="real",
+        control_substeps=25,
+        transition_time=0.1,
+        action_options={"frequency": 36.27, "max_speed": 0.42, "inertia": choice},
+    ).unwrapped
+    env.reset(seed=500)
+    q0 = env.sim.q
+    for _ in range(20):  # 2 s
+        _, _, terminated, _, info = env.step(np.zeros(7, dtype=np.float32))
+        if terminated:
+            break
+    if holds:
+        assert not terminated and np.abs(env.sim.q - q0).max() < 1e-3
+    else:
+        assert terminated and info["termination_reason"] == "joint velocity far beyond its bound"
 
 
 def test_joint_target_targets_stay_in_the_position_range():
@@ -181,6 +232,7 @@ def test_task_target_options_are_checked(options, error, match):
         ({"frequency": 0.0}, ValueError, "frequency"),
         ({"frequency": 200.0}, ValueError, "frequency"),  # 0.8 per 4 ms tick: past the margin
         ({"frequency": "fast"}, TypeError, "frequency"),
+        ({"inertia": "full"}, ValueError, "inertia"),
         ({"transition_time": 0.1}, ValueError, "must not repeat"),
     ],
 )

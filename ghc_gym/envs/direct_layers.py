@@ -58,6 +58,20 @@ def _per_joint(name: str, value: Any, n: int, unit: str) -> np.ndarray:
     return np.broadcast_to(arr, (n,)).astype(float)
 
 
+#: The joint PD's choices of each joint's inertia (see :class:`JointTargetLayer`).
+INERTIAS = ("apparent", "diagonal")
+
+
+def joint_inertias(mass_matrix: np.ndarray, inertia: str) -> np.ndarray:
+    """Each joint's inertia [kg m^2] for the PD gains: ``1 / (M^-1)_jj`` or ``M_jj``."""
+    m = np.asarray(mass_matrix, dtype=float)
+    if inertia == "apparent":
+        return 1.0 / np.diag(np.linalg.inv(m))
+    if inertia == "diagonal":
+        return np.diag(m).copy()
+    raise ValueError(f"inertia must be one of {INERTIAS}, got {inertia!r}")
+
+
 class _RampLayer(ActionLayer):
     """A continuous layer whose command ``u`` in ``[-1, 1]^k`` is reached along eq. 15's profile."""
 
@@ -185,10 +199,24 @@ class JointTargetLayer(_RampLayer):
 
     Options: ``transition_time`` [s]; ``max_speed`` [rad/s] (default 1); ``frequency`` [rad/s]
     (default 10, at most ``0.5 / control period``); ``kp`` [N m/rad] and ``kd`` [N m s/rad],
-    scalars or one per joint. By default each joint is a critically damped oscillator of natural
-    frequency ``w = frequency`` with its nominal inertia at the episode's start posture: ``kp = w^2
-    M_jj(q0)``, ``kd = 2 w M_jj(q0)`` (fixed gains would be stiff on the heavy joints and unstable
-    at the control rate on the light wrist). Given ``kp`` or ``kd`` replace the default ones.
+    scalars or one per joint; ``inertia`` (default ``"apparent"``). By default each joint is a
+    critically damped oscillator of natural frequency ``w = frequency`` with a nominal inertia
+    ``I_j`` at the episode's start posture: ``kp = w^2 I_j``, ``kd = 2 w I_j`` (fixed gains would be
+    stiff on the heavy joints and unstable at the control rate on the light wrist). The gains stay
+    diagonal, so a joint held at its torque bound does not drive the others. ``inertia`` chooses
+    ``I_j``:
+
+    * ``"apparent"``: ``1 / (M(q0)^-1)_jj``, the inertia joint ``j`` moves with when the others
+      are free. The coupled closed loop's modes then lie within ``[0, 2] w^2`` on the KUKA's start
+      postures (``M^-1 diag(I)`` has eigenvalues up to 2.0), so ``frequency`` up to its bound of
+      ``0.5 / control period`` keeps the explicit tick stable.
+    * ``"diagonal"``: ``M_jj(q0)``, as the layer's first version did. It ignores the inertial
+      coupling: on the KUKA's start postures ``M^-1 diag(M)`` has eigenvalues up to 13, and from
+      ``w`` of about 20 rad/s at 250 Hz the damping alone is past the tick's stability. Under the
+      paper preset's 1.5 N m bounds the clipping holds that oscillation; under the real preset a
+      zero action diverges (at 36 rad/s within 0.15 s).
+
+    Given ``kp`` or ``kd`` replace the default ones.
     """
 
     name = "joint_target"
@@ -200,6 +228,7 @@ class JointTargetLayer(_RampLayer):
         "frequency": DEFAULT_PD_FREQUENCY,
         "kp": None,
         "kd": None,
+        "inertia": "apparent",
     }
 
     def __init__(self, context: ActionContext, **options: Any) -> None:
@@ -221,6 +250,7 @@ class JointTargetLayer(_RampLayer):
         )
         self._kp_given = None if opts["kp"] is None else _per_joint("kp", opts["kp"], n, "N m/rad")
         self._kd_given = None if opts["kd"] is None else _per_joint("kd", opts["kd"], n, "N m s/rad")
+        self.inertia = check_choice("inertia", opts["inertia"], list(INERTIAS))
         self.kp, self.kd = self._gains(np.ones(n))
         self._q_min = np.asarray(context.q_min, dtype=float)
         self._q_max = np.asarray(context.q_max, dtype=float)
@@ -237,6 +267,7 @@ class JointTargetLayer(_RampLayer):
             "frequency": self.frequency,
             "kp": kp,
             "kd": kd,
+            "inertia": self.inertia,
         }
 
     def _gains(self, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -254,8 +285,8 @@ class JointTargetLayer(_RampLayer):
         return self._mid.copy()
 
     def start(self, q: np.ndarray, mass_matrix: np.ndarray) -> None:
-        """Start the target at the reset posture ``q`` [rad]; default gains from ``diag M(q)``."""
-        self.kp, self.kd = self._gains(np.diag(mass_matrix).copy())
+        """Start the target at the reset posture ``q`` [rad]; default gains from ``M(q)``."""
+        self.kp, self.kd = self._gains(joint_inertias(mass_matrix, self.inertia))
         q0 = np.clip(np.asarray(q, dtype=float), self._q_min, self._q_max)
         self._from, self._to, self._command = q0.copy(), q0.copy(), q0.copy()
 

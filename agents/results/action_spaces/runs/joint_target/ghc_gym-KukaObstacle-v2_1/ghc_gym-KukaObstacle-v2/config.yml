@@ -7,6 +7,8 @@
     - 0.01
   - - env_kwargs
     - action: joint_target
+      action_options:
+        inertia: diagonal
   - - gae_lambda
     - 0.95
   - - gamma
