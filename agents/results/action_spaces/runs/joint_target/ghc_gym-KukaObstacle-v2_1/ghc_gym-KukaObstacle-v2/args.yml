@@ -9,6 +9,8 @@
     - ghc_gym/KukaObstacle-v2
   - - env_kwargs
     - action: joint_target
+      action_options:
+        inertia: diagonal
   - - eval_env_kwargs
     - null
   - - eval_episodes

@@ -11,6 +11,7 @@
     - action: joint_target
       action_options:
         frequency: 36.26806797609134
+        inertia: diagonal
         max_speed: 0.41935949615855206
       control_substeps: 25
       max_episode_steps: 200
