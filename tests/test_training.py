@@ -553,3 +553,25 @@ def test_evaluation_under_conditions_writes_one_table_of_all(tmp_path):
     for key in ("velocity_violations", "position_violations", "saturated_ticks", "energy", "ended_early"):
         assert key in rows[0]
     assert rows[0]["energy"] > 0.0
+
+
+def test_a_condition_replaces_a_randomised_runs_own_conditions():
+    """A set-up trained with randomisation (mass mismatch and noise among its env arguments) plays
+    each evaluation condition alone: the same returns as the set-up without those arguments."""
+    from ghc_gym.training.evaluate import evaluate_conditions, with_conditions
+
+    randomised = {"preset": "real", "mass_mismatch": 0.3, "q_noise": 0.001, "v_noise": 0.01}
+    assert with_conditions(randomised, {}) == {"preset": "real"}
+    assert with_conditions(randomised, {"delay": 0.004, "q_noise": 0.0}) == {"preset": "real", "delay": 0.004}
+    with pytest.raises(ValueError, match="unknown names"):
+        with_conditions(randomised, {"mass": 0.1})
+    conditions = [{}, {"delay": 0.004}]
+    options = {"env_id": "ghc_gym/KukaObstacle-v2", "episodes": 1, "seed": 1000, "max_episode_steps": 20}
+    rows = {
+        name: evaluate_conditions(
+            ["fixed:2>1>3"], conditions, verbose=False, env_kwargs=kwargs, figures=False, **options
+        )
+        for name, kwargs in (("randomised", randomised), ("plain", {"preset": "real"}))
+    }
+    assert [r["return"] for r in rows["randomised"]] == [r["return"] for r in rows["plain"]]
+    assert rows["plain"][0]["return"] != rows["plain"][1]["return"]  # the delay is played

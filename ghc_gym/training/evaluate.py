@@ -53,6 +53,7 @@ __all__ = [
     "main",
     "parse_condition",
     "run_episode",
+    "with_conditions",
 ]
 
 
@@ -326,9 +327,11 @@ def evaluate(
         figures: write a figure of the first episode of each policy.
         video: write a video of the first episode of each policy.
         verbose: print the table.
-        conditions: env arguments of model mismatch, noise and delay (``{"mass_mismatch": 0.2}``)
-            under which every policy plays, on top of its set-up (not an override of a run's
-            set-up: the ``condition`` column names them).
+        conditions: env arguments of model mismatch, noise and delay (``{"mass_mismatch": 0.2}``;
+            ``{}`` is the nominal model) under which every policy plays, in its own set-up
+            otherwise (the ``condition`` column names them). They replace every condition argument
+            of a run's set-up: a run trained with randomisation plays the condition, not its
+            training's draws (:func:`with_conditions`).
 
     Returns:
         One row per spec (see the module docstring for the columns).
@@ -351,8 +354,9 @@ def evaluate(
         for p_index, policy in enumerate(policies):
             own = getattr(policy, "setup", None) if note == "run" else None
             play = own if own is not None else setup
-            if conditions:
-                play = RunSetup(play.env_id, {**play.env_kwargs, **conditions}, play.max_episode_steps)
+            if conditions is not None:
+                kwargs = with_conditions(play.env_kwargs, conditions)
+                play = RunSetup(play.env_id, kwargs, play.max_episode_steps)
             env = make_env(play.env_id, play.env_kwargs, play.max_episode_steps)
             env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
             results = []
@@ -419,6 +423,22 @@ def evaluate(
         if verbose:
             print(f"wrote {out_dir / 'results.csv'}, results.json, results.md and figures/ in {out_dir}")
     return rows
+
+
+def with_conditions(env_kwargs: dict[str, Any], conditions: dict[str, float]) -> dict[str, Any]:
+    """``env_kwargs`` with every condition argument at ``conditions``' value, or nominal if unnamed.
+
+    A run trained under randomisation (``mass_mismatch=0.3`` in its set-up) evaluated under
+    ``{"delay": 0.001}`` plays with the nominal masses and the delay only.
+    """
+    from ghc_gym.envs.conditions import Conditions
+
+    nominal = Conditions().as_dict()
+    unknown = sorted(set(conditions) - set(nominal))
+    if unknown:
+        raise ValueError(f"conditions: unknown names {unknown}; known: {sorted(nominal)}")
+    kept = {k: v for k, v in env_kwargs.items() if k not in nominal}
+    return {**kept, **{k: v for k, v in conditions.items() if v != nominal[k]}}
 
 
 def condition_label(conditions: dict[str, float]) -> str:
