@@ -2,7 +2,8 @@ r"""The action-space study: every layer's policies and the rules under mismatch,
 
 One factor at a time. Evaluates the given policy specs on held-out seeds under each condition
 (:func:`ghc_gym.training.evaluate.evaluate_conditions`), writes
-``<out>/conditions.{csv,json,md}`` and one evaluation folder per condition, and plots the return
+``<out>/conditions.{csv,json,md}``, a compact ``<out>/summary.md`` (:func:`summary_table`) and one
+evaluation folder per condition, and plots the return
 (IQM) and the velocity-bound violations against the mass mismatch per policy
 (``<out>/mass_mismatch.png``).
 
@@ -93,6 +94,34 @@ def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def summary_table(rows: list[dict]) -> str:
+    """A Markdown table: one row per condition, one column per policy.
+
+    Each cell: the return IQM, then in brackets the control ticks per episode above ``v_max``,
+    the steps per episode with a collision and the share of episodes ended early.
+    """
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    conditions = list(dict.fromkeys(r["condition"] for r in rows))
+    cell = {(r["condition"], r["policy"]): r for r in rows}
+    lines = [
+        "| condition | " + " | ".join(short_label(p) for p in policies) + " |",
+        "|---" * (len(policies) + 1) + "|",
+    ]
+    for condition in conditions:
+        cells = []
+        for policy in policies:
+            r = cell.get((condition, policy))
+            if r is None:
+                cells.append("")
+                continue
+            collisions = r.get("collisions", "")
+            collisions = f"{collisions:.1f}" if isinstance(collisions, (int, float)) else "-"
+            ended = 100 * r["ended_early"]
+            cells.append(f"{r['iqm']:,.0f} ({r['velocity_violations']:.0f}; {collisions}; {ended:.0f} %)")
+        lines.append(f"| {condition} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     """Run the study's evaluation (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -124,6 +153,7 @@ def main() -> int:
         figures=False,
     )
     plot_mass_mismatch(rows, out / "mass_mismatch.png")
+    (out / "summary.md").write_text(summary_table(rows))
     command = {
         "env": args.env,
         "env_kwargs": args.env_kwargs,
