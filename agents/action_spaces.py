@@ -59,10 +59,35 @@ def short_label(spec: str) -> str:
     return f"PPO ({layer}{', randomised' if randomised else ''})"
 
 
-def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
-    """Return IQM and velocity violations against the mass mismatch, one line per policy."""
+#: One colour per action layer (the rule and the fixed orders in greys).
+LAYER_COLOURS = {
+    "hierarchies": "tab:blue",
+    "task_target": "tab:orange",
+    "joint_target": "tab:green",
+    "torque": "tab:red",
+}
+
+
+def line_style(policy: str, index: int) -> dict:
+    """Matplotlib style of one policy's line: colour by layer, dashed if trained randomised."""
+    label = short_label(policy)
+    if policy.startswith("sb3:"):
+        layer = action_space_table.layer_of(policy) or "hierarchies"
+        return {"color": LAYER_COLOURS.get(layer, "tab:purple"), "ls": "--" if "randomised" in label else "-"}
+    if policy.startswith("scripted"):
+        return {"color": "black", "ls": "-."}
+    return {"color": str(0.35 + 0.15 * (index % 3)), "ls": ":"}
+
+
+def plot_mass_mismatch(rows: list[dict], path: Path, title: str = "") -> None:
+    """Return IQM and velocity violations against the mass mismatch, one line per policy.
+
+    The return axis is symmetric-logarithmic (linear within 100 of zero), so that policies whose
+    episodes all end early (about -12,000) and the best ones (a few hundred) share one figure.
+    """
     policies = list(dict.fromkeys(r["policy"] for r in rows))
-    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(11, 4.8))
+    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(11, 5.2))
+    fixed = 0
     for policy in policies:
         points = []
         for r in rows:
@@ -76,11 +101,17 @@ def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
         points.sort(key=lambda p: p[0])
         if not points:
             continue
+        style = line_style(policy, fixed)
+        fixed += policy.startswith("fixed:")
         x = [100 * p[0] for p in points]
-        ax_r.plot(x, [p[1]["iqm"] for p in points], marker="o", label=short_label(policy))
-        ax_v.plot(x, [p[1]["velocity_violations"] for p in points], marker="o", label=short_label(policy))
+        for ax, key in ((ax_r, "iqm"), (ax_v, "velocity_violations")):
+            ax.plot(x, [p[1][key] for p in points], marker="o", label=short_label(policy), **style)
+    ax_r.set_yscale("symlog", linthresh=100.0)
+    low = min(r["iqm"] for r in rows)
+    ticks = [t for t in (-20000, -10000, -5000, -2000, -1000, -500, -300, -200, -100) if t >= 1.5 * low]
+    ax_r.set_yticks(ticks, [f"{t:,}" for t in ticks])
     ax_r.set_xlabel("mass and inertia mismatch m [%] (factor in [1 - m, 1 + m])")
-    ax_r.set_ylabel("return, IQM over episodes [-]")
+    ax_r.set_ylabel("return, IQM over episodes [-] (symlog)")
     ax_r.set_title("return under mass mismatch")
     ax_v.set_xlabel("mass and inertia mismatch m [%] (factor in [1 - m, 1 + m])")
     ax_v.set_ylabel("control ticks above v_max per episode [-]")
@@ -89,7 +120,9 @@ def plot_mass_mismatch(rows: list[dict], path: Path) -> None:
         ax.grid(alpha=0.3)
     handles, labels = ax_r.get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.15, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -122,6 +155,11 @@ def summary_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure_title(args: argparse.Namespace) -> str:
+    """The figure's title: the env, its arguments and the held-out episodes."""
+    return f"{args.env} {json.dumps(args.env_kwargs)}: {args.episodes} episodes from seed {args.seed}"
+
+
 def main() -> int:
     """Run the study's evaluation (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -138,10 +176,18 @@ def main() -> int:
         help="JSON env arguments of the rules and fixed orders (and added to the runs' set-ups), "
         'e.g. \'{"preset": "real"}\' (default: the registered set-up)',
     )
+    parser.add_argument(
+        "--replot", action="store_true", help="only redraw the figure and summary from <out>/conditions.json"
+    )
     args = parser.parse_args()
+    out = Path(args.out)
+    if args.replot:
+        rows = json.loads((out / "conditions.json").read_text())["results"]
+        plot_mass_mismatch(rows, out / "mass_mismatch.png", figure_title(args))
+        (out / "summary.md").write_text(summary_table(rows))
+        return 0
     limit_threads()
     conditions = [parse_condition(c) for c in (args.condition or CONDITIONS)]
-    out = Path(args.out)
     rows = evaluate_conditions(
         args.policy,
         conditions,
@@ -152,7 +198,7 @@ def main() -> int:
         seed=args.seed,
         figures=False,
     )
-    plot_mass_mismatch(rows, out / "mass_mismatch.png")
+    plot_mass_mismatch(rows, out / "mass_mismatch.png", figure_title(args))
     (out / "summary.md").write_text(summary_table(rows))
     command = {
         "env": args.env,
