@@ -52,11 +52,17 @@ def short_label(spec: str) -> str:
     """
     if not spec.startswith("sb3:"):
         return spec
-    layer = action_space_table.layer_of(spec)
-    if layer is None:
-        return "PPO (hierarchies)"
-    randomised = any(p.endswith("_randomised") for p in spec.split("/"))
+    layer, randomised = run_kind(spec)
     return f"PPO ({layer}{', randomised' if randomised else ''})"
+
+
+def run_kind(spec: str) -> tuple[str, bool]:
+    """``(layer, randomised)`` of a run's spec: a run outside the layers' folders is a hierarchy run.
+
+    A run under ``.../<group>_randomised/`` was trained with randomisation.
+    """
+    layer = action_space_table.layer_of(spec) or "hierarchies"
+    return layer, any(p.endswith("_randomised") for p in spec.split("/"))
 
 
 #: One colour per action layer (the rule and the fixed orders in greys).
@@ -70,10 +76,9 @@ LAYER_COLOURS = {
 
 def line_style(policy: str, index: int) -> dict:
     """Matplotlib style of one policy's line: colour by layer, dashed if trained randomised."""
-    label = short_label(policy)
     if policy.startswith("sb3:"):
-        layer = action_space_table.layer_of(policy) or "hierarchies"
-        return {"color": LAYER_COLOURS.get(layer, "tab:purple"), "ls": "--" if "randomised" in label else "-"}
+        layer, randomised = run_kind(policy)
+        return {"color": LAYER_COLOURS.get(layer, "tab:purple"), "ls": "--" if randomised else "-"}
     if policy.startswith("scripted"):
         return {"color": "black", "ls": "-."}
     return {"color": str(0.35 + 0.15 * (index % 3)), "ls": ":"}

@@ -7,9 +7,10 @@
 #   evaluate ENV: every layer's runs, the learning table's PPO (registered set-up), the tuned rule
 #          and the three best fixed orders of the learning table, 10 held-out episodes from seed
 #          1000; then the learning curves and the tables (agents/results/action_spaces/study/).
-#   collect ENV: copy every layer's runs into agents/results/action_spaces/study/runs/ (their
-#          configurations, evaluations and timings; the final model of the seed with the best
-#          held-out mean return, from the evaluation above).
+#   collect ENV [LAYER...]: copy the runs of the given layers (default: every layer) into
+#          agents/results/action_spaces/study/runs/ (their configurations, evaluations and timings;
+#          the final model of the seed with the best held-out mean return, from the evaluation
+#          above). Name the layers trained again, so that the others' models are not re-saved.
 #   collect-real ENV: copy the real preset's runs (below) into
 #          agents/results/action_spaces/real/runs/{real,real_randomised}/<layer>/, each with its
 #          final model (one seed per layer and group).
@@ -66,7 +67,8 @@ PY
     python agents/action_space_curves.py --log-folder "$logs/study" --out "$out/study"
     python agents/action_space_table.py --results "$out/study" ;;
   collect)
-    for layer in "${layers[@]}"; do
+    chosen=("$@"); [ ${#chosen[@]} -gt 0 ] || chosen=("${layers[@]}")
+    for layer in "${chosen[@]}"; do
       compgen -G "$logs/study/$layer/ppo/${zoo}_*" > /dev/null || continue
       best="$(python - "$out/study/$name/results.json" "sb3:$logs/study/$layer/ppo/${zoo}_*" <<'PY'
 import glob, json, sys
@@ -126,5 +128,5 @@ PY
     python agents/action_spaces.py --env "$env_id" --env-kwargs '{"preset": "real"}' \
       --episodes 10 --seed 1000 --out "$out/real/$name" "${policies[@]}" ;;
   *)
-    echo "usage: $0 train|real ENV_ID LAYER... | evaluate|collect|collect-real|conditions ENV_ID" >&2; exit 2 ;;
+    echo "usage: $0 train|real ENV_ID LAYER... | collect ENV_ID [LAYER...] | evaluate|collect-real|conditions ENV_ID" >&2; exit 2 ;;
 esac

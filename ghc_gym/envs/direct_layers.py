@@ -208,8 +208,10 @@ class JointTargetLayer(_RampLayer):
 
     * ``"apparent"``: ``1 / (M(q0)^-1)_jj``, the inertia joint ``j`` moves with when the others
       are free. The coupled closed loop's modes then lie within ``[0, 2] w^2`` on the KUKA's start
-      postures (``M^-1 diag(I)`` has eigenvalues up to 2.0), so ``frequency`` up to its bound of
-      ``0.5 / control period`` keeps the explicit tick stable.
+      postures (``M^-1 diag(I)`` has eigenvalues up to 2.0), so the damping stays within the
+      explicit tick's stability (``2 w dt * 2.0 <= 2``) up to ``frequency``'s bound of ``0.5 /
+      control period``, with no margin left at the bound: near it (120 rad/s at 250 Hz) random
+      actions end episodes under the real preset, at the study's 36 rad/s they do not.
     * ``"diagonal"``: ``M_jj(q0)``, as the layer's first version did. It ignores the inertial
       coupling: on the KUKA's start postures ``M^-1 diag(M)`` has eigenvalues up to 13, and from
       ``w`` of about 20 rad/s at 250 Hz the damping alone is past the tick's stability. Under the

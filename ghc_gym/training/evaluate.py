@@ -39,6 +39,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ghc_gym.envs.conditions import Conditions
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
 from ghc_gym.training.policies import load_policies, spec_setup
@@ -431,8 +432,6 @@ def with_conditions(env_kwargs: dict[str, Any], conditions: dict[str, float]) ->
     A run trained under randomisation (``mass_mismatch=0.3`` in its set-up) evaluated under
     ``{"delay": 0.001}`` plays with the nominal masses and the delay only.
     """
-    from ghc_gym.envs.conditions import Conditions
-
     nominal = Conditions().as_dict()
     unknown = sorted(set(conditions) - set(nominal))
     if unknown:
@@ -452,8 +451,6 @@ def parse_condition(text: str) -> dict[str, float]:
     Raises:
         ValueError: an unknown name or a value that is not a number.
     """
-    from ghc_gym.envs.conditions import Conditions
-
     if text.strip() == "nominal":
         return {}
     known = list(Conditions().as_dict())
