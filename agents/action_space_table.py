@@ -20,6 +20,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from pathlib import Path
@@ -130,8 +131,13 @@ def sample_efficiency(
 
 
 def decision_period(env_id: str, env_kwargs: dict[str, Any]) -> float:
-    """The decision period [s] of an env set-up."""
-    env = gym.make(env_id, **env_kwargs)
+    """The decision period [s] of an env set-up (one env built per distinct set-up)."""
+    return _decision_period(env_id, json.dumps(env_kwargs, sort_keys=True))
+
+
+@functools.cache
+def _decision_period(env_id: str, env_kwargs: str) -> float:
+    env = gym.make(env_id, **json.loads(env_kwargs))
     try:
         return float(env.unwrapped.dt)
     finally:

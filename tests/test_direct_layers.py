@@ -320,3 +320,42 @@ def test_a_zero_torque_runs_to_the_limit_where_a_small_constant_one_fails_at_onc
     env.reset(seed=500)
     *_, terminated, _, info = env.step(np.full(7, 0.2, dtype=np.float32))
     assert terminated and info["termination_reason"] == "joint velocity far beyond its bound"
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_switch_cost_charges_each_switch_and_changes_nothing_else(seed):
+    cost = 0.75
+    plain = gym.make("ghc_gym/KukaObstacle-v2").unwrapped
+    charged = gym.make("ghc_gym/KukaObstacle-v2", action_options={"switch_cost": cost}).unwrapped
+    plain.reset(seed=seed)
+    charged.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    # Runs of equal choices, so that some steps switch and some do not.
+    actions = np.repeat(rng.integers(0, plain.action_space.n, 12), rng.integers(1, 4, 12))
+    switches = 0
+    for a in actions:
+        before = charged.action_layer.encode(charged.action_layer._alpha_to)
+        obs_p, r_p, *_, info_p = plain.step(a)
+        obs_c, r_c, *_, info_c = charged.step(a)
+        assert info_c["switched"] == info_p["switched"] == (int(a) != before)
+        switches += info_c["switched"]
+        np.testing.assert_array_equal(obs_c, obs_p)  # the cost is in the reward only
+        assert "switch" not in info_p["reward_terms"]
+        assert info_c["reward_terms"]["switch"] == (-cost if info_c["switched"] else 0.0)
+        assert r_c == pytest.approx(r_p + info_c["reward_terms"]["switch"], abs=1e-12)
+    assert 0 < switches < len(actions)
+    # An episode that ends early pays the lowest reward a step can pay, the switch included.
+    assert charged.failure_penalty == pytest.approx(plain.failure_penalty - cost * plain.episode_limit)
+
+
+def test_a_switch_held_back_by_the_dwell_time_costs_nothing():
+    env = gym.make("ghc_gym/KukaObstacle-v2", dwell_time=0.3, action_options={"switch_cost": 1.0}).unwrapped
+    env.reset(seed=0)
+    paid = []
+    for a in [1, 2, 2, 2, 3, 3, 1]:
+        info = env.step(a)[-1]
+        paid.append(info["reward_terms"]["switch"])
+        assert info["switched"] == (not info["action_clipped"])
+    # t = 0: switch; 0.1, 0.2: held; 0.3: switch; 0.4, 0.5: held; 0.6: switch
+    assert paid == [-1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0]
+

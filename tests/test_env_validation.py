@@ -106,6 +106,10 @@ LAYER_OPTIONS = [
     ("dwell_time", -0.1, ValueError, "hierarchies"),
     ("dwell_time", NAN, ValueError, "hierarchies"),
     ("dwell_time", 0.2, TypeError, "priorities"),  # not an option of this layer
+    ("action_options", {"switch_cost": -0.1}, ValueError, "hierarchies"),
+    ("action_options", {"switch_cost": NAN}, ValueError, "hierarchies"),
+    ("action_options", {"switch_cost": "high"}, TypeError, "hierarchies"),
+    ("action_options", {"switch_cost": 0.5}, TypeError, "priorities"),  # not an option of this layer
     ("transition_time", -1.0, ValueError, "torque"),
     ("parametrization", "full", TypeError, "torque"),
     ("action_options", {"kp": -1.0}, ValueError, "joint_target"),

@@ -133,6 +133,9 @@ class ActionLayer(ABC):
     #: The options the layer takes, with defaults.
     option_defaults: ClassVar[dict[str, Any]] = {}
     #: Which limits the layer keeps, and how (for its docstring and the env's).
+    #: Whether the last :meth:`command` switched to another hierarchy (the hierarchy layer sets it
+    #: per step; False for the others).
+    switched: bool = False
     keeps_limits: ClassVar[str] = (
         "the controller's QP keeps the torque, velocity and position bounds as hard rows "
         "(whenever they can be met); the top task is exact"
@@ -182,6 +185,15 @@ class ActionLayer(ABC):
     def task_offsets(self, time: float) -> dict[int, np.ndarray]:
         """Offsets added to task targets (by task index) at the tick at ``time`` [s] (default none)."""
         return {}
+
+    @property
+    def max_step_cost(self) -> float:
+        """The largest :meth:`step_cost` of a step (0: the layer charges nothing)."""
+        return 0.0
+
+    def step_cost(self) -> float:
+        """What the last :meth:`command` costs (>= 0, reward units), charged as the ``switch`` term."""
+        return 0.0
 
     def start(self, q: np.ndarray, mass_matrix: np.ndarray) -> None:
         """Called after each reset with the start posture ``q`` [rad] and the nominal ``M(q)``."""
@@ -446,7 +458,12 @@ class HierarchyLayer(_TransitionLayer):
     Options: ``hierarchies`` (hierarchy strings; default every strict order of the tasks),
     ``transition_time`` [s], ``dwell_time`` [s] (default 0: off): a choice that differs from the
     hierarchy commanded less than ``dwell_time`` ago is held back (the commanded one stays, and
-    the step's ``info["action_clipped"]`` says so), which bounds how often the hierarchy can switch.
+    the step's ``info["action_clipped"]`` says so), which bounds how often the hierarchy can switch;
+    ``switch_cost`` (default 0: off), the reward a switch costs: a step whose action commands another
+    hierarchy than the one commanded pays ``-switch_cost`` as the reward term ``switch`` (a choice
+    held back by the dwell time is no switch and pays nothing). ``info["switched"]`` says whether
+    the step switched, with or without a cost. A policy that switches every few decisions makes the
+    motion jerky (each switch moves the torque along eq. 15), and the cost charges that directly.
     """
 
     name = "hierarchies"
@@ -454,6 +471,7 @@ class HierarchyLayer(_TransitionLayer):
         "hierarchies": None,
         "transition_time": DEFAULT_TRANSITION_TIME,
         "dwell_time": 0.0,
+        "switch_cost": 0.0,
     }
 
     def __init__(self, context: ActionContext, **options: Any) -> None:
@@ -485,6 +503,7 @@ class HierarchyLayer(_TransitionLayer):
             self._matrices.append(alpha)
         self._space = spaces.Discrete(len(self.hierarchies))
         self.dwell_time = check_real("dwell_time", options.get("dwell_time", 0.0), low=0.0, unit="s")
+        self.switch_cost = check_real("switch_cost", options.get("switch_cost", 0.0), low=0.0)
         #: Time [s] of the last change of the commanded hierarchy (-inf: none since the reset).
         self._changed_at = -math.inf
 
@@ -492,6 +511,16 @@ class HierarchyLayer(_TransitionLayer):
         """Start an episode at the priorities ``alpha``."""
         super().reset(alpha)
         self._changed_at = -math.inf
+        self.switched = False
+
+    @property
+    def max_step_cost(self) -> float:
+        """``switch_cost``: a step switches at most once."""
+        return self.switch_cost
+
+    def step_cost(self) -> float:
+        """``switch_cost`` if the last command switched, else 0."""
+        return self.switch_cost if self.switched else 0.0
 
     @property
     def action_space(self) -> spaces.Discrete:
@@ -508,6 +537,7 @@ class HierarchyLayer(_TransitionLayer):
             "hierarchies": list(self.hierarchies),
             "transition_time": self._transition_time,
             "dwell_time": self.dwell_time,
+            "switch_cost": self.switch_cost,
         }
 
     def command(self, action: Any, time: float) -> bool:
@@ -519,11 +549,13 @@ class HierarchyLayer(_TransitionLayer):
         if not 0 <= k < self._space.n:
             raise ValueError(f"action must be an integer in [0, {self._space.n}), got {action!r}")
         target = self._matrices[k]
+        self.switched = False
         if float(np.abs(target - self._alpha_to).max()) <= 1e-9:
             return False
         if time - self._changed_at < self.dwell_time - 1e-9:
             return True  # held back: the commanded hierarchy stays until the dwell time is over
         self._changed_at = time
+        self.switched = True
         self._target(target, time)
         return False
 

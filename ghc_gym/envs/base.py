@@ -367,7 +367,13 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
         scale = self.reward_scale
-        return failure_penalty(self._worst_step_reward(), scale, self.torque_rate_weight, self.episode_limit)
+        return failure_penalty(
+            self._worst_step_reward(),
+            scale,
+            self.torque_rate_weight,
+            self.episode_limit,
+            self.action_layer.max_step_cost,
+        )
 
     @property
     def reward_scale(self) -> float:
@@ -482,6 +488,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             "fallback": record.fallback_ticks > 0,
             "fallback_ticks": record.fallback_ticks,
             "action_clipped": clipped,
+            "switched": layer.switched,
             "time": self.time,
             **self._extra_info(),
         }

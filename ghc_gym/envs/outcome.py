@@ -3,8 +3,10 @@
 The reward is the env's own terms (``_reward``), which sample the state at the step's end, times
 :func:`reward_scale` (with ``reward_period`` given: per that much simulated time), plus the
 ``torque_rate`` term (:mod:`~ghc_gym.envs.smoothness`), a total variation over the step's control
-ticks that needs no scale. An episode that ends before its limit pays the failure penalty instead:
-the lowest reward a step can pay times the step limit, so ending early never pays.
+ticks that needs no scale, plus the action layer's ``switch`` term if it charges one (the
+hierarchy layer's ``switch_cost``, per switch, also unscaled). An episode that ends before its
+limit pays the failure penalty instead: the lowest reward a step can pay times the step limit, so
+ending early never pays.
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ def reward_scale(policy_period: float, reward_period: float | None) -> float:
     return 1.0 if abs(ratio - 1.0) < 1e-9 else ratio
 
 
-def failure_penalty(worst_env_reward: float, scale: float, torque_rate_weight: float, limit: int) -> float:
-    """The lowest reward a step can pay (the env's terms scaled, the torque-rate term) times ``limit``."""
-    return (worst_env_reward * scale - torque_rate_weight * MAX_TORQUE_RATE_TERM) * limit
+def failure_penalty(
+    worst_env_reward: float, scale: float, torque_rate_weight: float, limit: int, max_step_cost: float = 0.0
+) -> float:
+    """The lowest reward a step can pay (the env's terms scaled, torque rate, switch) times ``limit``."""
+    return (worst_env_reward * scale - torque_rate_weight * MAX_TORQUE_RATE_TERM - max_step_cost) * limit
 
 
 def step_outcome(env: GHCEnv, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
@@ -52,6 +56,10 @@ def step_outcome(env: GHCEnv, failure: str) -> tuple[float, dict[str, float], bo
         if env.torque_rate_weight > 0.0:  # a total variation over the ticks: per time already
             terms = {**terms, "torque_rate": env.smoothness.term(env.torque_rate_weight)}
             reward += terms["torque_rate"]
+        layer = env.action_layer
+        if layer.max_step_cost > 0.0:  # the layer's charge for its action (per switch: no scale)
+            terms = {**terms, "switch": -layer.step_cost()}
+            reward += terms["switch"]
         terminated, reason = env.failures.unsafe()
         if reason == "non-finite state":  # a failure, not a state of the task
             terminated = False

@@ -20,6 +20,7 @@ episode's torque variation [torque ranges] (all three from :mod:`~ghc_gym.envs.s
 ``saturated_ticks``, control ticks beyond the velocity bound, outside the position range and at
 the torque bound, and ``energy``, the torques' work ``sum |tau . v| dt`` [J]
 (:mod:`~ghc_gym.envs.limit_meter`); ``collisions``, steps with a collision (envs with obstacles);
+``switches``, steps whose action switched to another hierarchy (``info["switched"]``);
 ``ended_early``, the fraction of episodes that a failure or an unsafe state ended; ``length``,
 steps per episode. With ``conditions`` (:mod:`~ghc_gym.envs.conditions`) every policy plays
 under them, and ``condition`` names them. ``results.json`` also holds every episode's return
@@ -90,7 +91,7 @@ def run_episode(
     names = list(base.task_names)
     total, steps, limits, fallbacks, jerk, rate_sq, variation = 0.0, 0, 0, 0, 0.0, 0.0, 0.0
     counts = dict.fromkeys(("velocity_violations", "position_violations", "saturated_ticks", "energy"), 0.0)
-    collisions = 0
+    collisions, switches = 0, 0
     errors = np.zeros(len(names))
     series: dict[str, list] = {"time": [], "alpha": [], "errors": []}
     if frames is not None:
@@ -112,6 +113,7 @@ def run_episode(
         for key in counts:
             counts[key] += info[key]
         collisions += bool(info.get("collision", False))
+        switches += bool(info["switched"])
         if record:
             series["time"].append(info["time"])
             series["alpha"].append(np.asarray(info["alpha"]).ravel())
@@ -133,6 +135,7 @@ def run_episode(
         "fallbacks": fallbacks,
         **counts,
         "collisions": collisions,
+        "switches": switches,
         "ended_early": float("termination_reason" in info),
         "length": steps,
     }
