@@ -358,4 +358,3 @@ def test_a_switch_held_back_by_the_dwell_time_costs_nothing():
         assert info["switched"] == (not info["action_clipped"])
     # t = 0: switch; 0.1, 0.2: held; 0.3: switch; 0.4, 0.5: held; 0.6: switch
     assert paid == [-1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0]
-
