@@ -253,6 +253,7 @@ class JointTargetLayer(_RampLayer):
         self._kp_given = None if opts["kp"] is None else _per_joint("kp", opts["kp"], n, "N m/rad")
         self._kd_given = None if opts["kd"] is None else _per_joint("kd", opts["kd"], n, "N m s/rad")
         self.inertia = check_choice("inertia", opts["inertia"], list(INERTIAS))
+        # Unit inertias until a reset: start() sets the episode's gains from M(q0) before any tick.
         self.kp, self.kd = self._gains(np.ones(n))
         self._q_min = np.asarray(context.q_min, dtype=float)
         self._q_max = np.asarray(context.q_max, dtype=float)
