@@ -358,3 +358,24 @@ def test_a_switch_held_back_by_the_dwell_time_costs_nothing():
         assert info["switched"] == (not info["action_clipped"])
     # t = 0: switch; 0.1, 0.2: held; 0.3: switch; 0.4, 0.5: held; 0.6: switch
     assert paid == [-1.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0]
+
+
+def test_the_jerk_term_charges_the_steps_jerk_and_changes_nothing_else():
+    w = 0.01
+    plain = gym.make("ghc_gym/KukaObstacle-v2").unwrapped
+    charged = gym.make("ghc_gym/KukaObstacle-v2", jerk_weight=w).unwrapped
+    plain.reset(seed=3)
+    charged.reset(seed=3)
+    rng = np.random.default_rng(3)
+    charged_steps = 0
+    for a in rng.integers(0, plain.action_space.n, 15):
+        obs_p, r_p, *_, info_p = plain.step(a)
+        obs_c, r_c, *_, info_c = charged.step(a)
+        np.testing.assert_array_equal(obs_c, obs_p)
+        assert info_c["jerk"] == info_p["jerk"] and "jerk" not in info_p["reward_terms"]
+        term = info_c["reward_terms"]["jerk"]
+        assert term == pytest.approx(-w * min(info_c["jerk"], 1000.0), rel=1e-12)
+        assert r_c == pytest.approx(r_p + term, abs=1e-12)
+        charged_steps += term < 0.0
+    assert charged_steps > 5  # random switches make jerk in most steps
+    assert charged.failure_penalty == pytest.approx(plain.failure_penalty - w * 1000.0 * plain.episode_limit)

@@ -107,6 +107,9 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         strict: raise :class:`~ghc_gym.controller.QPSolveError` at the first failed QP instead.
         torque_rate_weight: weight of the reward's ``torque_rate`` term (default 0: no term; the
             ``-v2`` ids set it), see :mod:`~ghc_gym.envs.smoothness`.
+        jerk_weight: weight of the reward's ``jerk`` term, ``-w min(jerk, 1000)`` per step with
+            the step's joint jerk summed over its ticks [rad/s^2] (default 0: no term; no id
+            registers it: a shaping term for training smooth policies).
         reward_period: the time [s] one step's reward stands for (None: a step, whatever its
             length); the env's own terms are scaled by ``control_substeps * timestep /
             reward_period`` so that returns compare across decision rates
@@ -191,6 +194,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         max_fallback_ticks: int = MAX_FALLBACK_TICKS,
         strict: bool = False,
         torque_rate_weight: float = 0.0,
+        jerk_weight: float = 0.0,
         reward_period: float | None = None,
         mass_mismatch: float = 0.0,
         joint_damping: float = 0.0,
@@ -221,6 +225,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         max_fallback_ticks = check_int("max_fallback_ticks", max_fallback_ticks, low=0)
         self.strict = check_bool("strict", strict)
         self.torque_rate_weight = check_real("torque_rate_weight", torque_rate_weight, low=0.0)
+        self.jerk_weight = check_real("jerk_weight", jerk_weight, low=0.0)
         if reward_period is not None:
             reward_period = check_real("reward_period", reward_period, low=0.0, low_open=True, unit="s")
         self.reward_period = reward_period
@@ -373,6 +378,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
             self.torque_rate_weight,
             self.episode_limit,
             self.action_layer.max_step_cost,
+            self.jerk_weight,
         )
 
     @property

@@ -3,7 +3,8 @@
 The reward is the env's own terms (``_reward``), which sample the state at the step's end, times
 :func:`reward_scale` (with ``reward_period`` given: per that much simulated time), plus the
 ``torque_rate`` term (:mod:`~ghc_gym.envs.smoothness`), a total variation over the step's control
-ticks that needs no scale, plus the action layer's ``switch`` term if it charges one (the
+ticks that needs no scale, the ``jerk`` term if ``jerk_weight`` is set (summed over the ticks too),
+plus the action layer's ``switch`` term if it charges one (the
 hierarchy layer's ``switch_cost``, per switch, also unscaled). An episode that ends before its
 limit pays the failure penalty instead: the lowest reward a step can pay times the step limit, so
 ending early never pays.
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ghc_gym.envs.smoothness import MAX_TORQUE_RATE_TERM
+from ghc_gym.envs.smoothness import MAX_JERK_TERM, MAX_TORQUE_RATE_TERM
 
 if TYPE_CHECKING:  # the env calls this module: a runtime import would be a cycle
     from ghc_gym.envs.base import GHCEnv
@@ -33,10 +34,16 @@ def reward_scale(policy_period: float, reward_period: float | None) -> float:
 
 
 def failure_penalty(
-    worst_env_reward: float, scale: float, torque_rate_weight: float, limit: int, max_step_cost: float = 0.0
+    worst_env_reward: float,
+    scale: float,
+    torque_rate_weight: float,
+    limit: int,
+    max_step_cost: float = 0.0,
+    jerk_weight: float = 0.0,
 ) -> float:
-    """The lowest reward a step can pay (the env's terms scaled, torque rate, switch) times ``limit``."""
-    return (worst_env_reward * scale - torque_rate_weight * MAX_TORQUE_RATE_TERM - max_step_cost) * limit
+    """The lowest reward a step can pay (the env's terms scaled, the smoothness terms) times ``limit``."""
+    smoothness = torque_rate_weight * MAX_TORQUE_RATE_TERM + jerk_weight * MAX_JERK_TERM
+    return (worst_env_reward * scale - smoothness - max_step_cost) * limit
 
 
 def step_outcome(env: GHCEnv, failure: str) -> tuple[float, dict[str, float], bool, bool, str]:
@@ -56,6 +63,9 @@ def step_outcome(env: GHCEnv, failure: str) -> tuple[float, dict[str, float], bo
         if env.torque_rate_weight > 0.0:  # a total variation over the ticks: per time already
             terms = {**terms, "torque_rate": env.smoothness.term(env.torque_rate_weight)}
             reward += terms["torque_rate"]
+        if env.jerk_weight > 0.0:  # summed over the ticks as well
+            terms = {**terms, "jerk": env.smoothness.jerk_term(env.jerk_weight)}
+            reward += terms["jerk"]
         layer = env.action_layer
         if layer.max_step_cost > 0.0:  # the layer's charge for its action (per switch: no scale)
             terms = {**terms, "switch": -layer.step_cost()}

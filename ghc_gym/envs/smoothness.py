@@ -11,7 +11,9 @@ hierarchy every step makes the torque jump at one tick, and only a per-tick meas
   pays for each switch, a steady one pays only for the motion the task needs. ``info`` also has
   ``torque_rate``, the root mean square of ``|r_k|`` over the step's ticks [1/s].
 - **Joint jerk.** ``sum_k |qdd_k - qdd_{k-1}|_1`` over the step's ticks [rad/s^2]: summed over an
-  episode it is the integral of the absolute joint jerk over time.
+  episode it is the integral of the absolute joint jerk over time. An env built with
+  ``jerk_weight = w > 0`` pays ``-w min(jerk, 1000)`` per step (the term ``jerk``): no id registers
+  it; it charges training for the quantity the tables report.
 
 The first tick after a reset has no predecessor and counts for neither.
 """
@@ -22,10 +24,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_TORQUE_RATE_TERM", "SmoothnessMeter"]
+__all__ = ["MAX_JERK_TERM", "MAX_TORQUE_RATE_TERM", "SmoothnessMeter"]
 
 #: Bound of the step's torque variation in the reward term [torque ranges] (it sets the worst step).
 MAX_TORQUE_RATE_TERM = 10.0
+#: Bound of the step's joint jerk in the reward term [rad/s^2] (about 100 times a tuned rule's mean
+#: step on KukaObstacle-v2; it sets the worst step).
+MAX_JERK_TERM = 1000.0
 
 
 class SmoothnessMeter:
@@ -83,6 +88,10 @@ class SmoothnessMeter:
     def term(self, weight: float) -> float:
         """The step's reward term ``-weight min(variation, 10)``."""
         return -weight * min(self.variation, MAX_TORQUE_RATE_TERM)
+
+    def jerk_term(self, weight: float) -> float:
+        """The step's jerk term ``-weight min(jerk, 1000)``."""
+        return -weight * min(self.jerk, MAX_JERK_TERM)
 
     def get_state(self) -> dict[str, Any]:
         """The previous tick (what the next step's first tick compares with)."""
