@@ -132,10 +132,10 @@ class ActionLayer(ABC):
     moves_targets: ClassVar[bool] = False
     #: The options the layer takes, with defaults.
     option_defaults: ClassVar[dict[str, Any]] = {}
-    #: Which limits the layer keeps, and how (for its docstring and the env's).
     #: Whether the last :meth:`command` switched to another hierarchy (the hierarchy layer sets it
     #: per step; False for the others).
     switched: bool = False
+    #: Which limits the layer keeps, and how (for its docstring and the env's).
     keeps_limits: ClassVar[str] = (
         "the controller's QP keeps the torque, velocity and position bounds as hard rows "
         "(whenever they can be met); the top task is exact"
@@ -462,8 +462,8 @@ class HierarchyLayer(_TransitionLayer):
     ``switch_cost`` (default 0: off), the reward a switch costs: a step whose action commands another
     hierarchy than the one commanded pays ``-switch_cost`` as the reward term ``switch`` (a choice
     held back by the dwell time is no switch and pays nothing). ``info["switched"]`` says whether
-    the step switched, with or without a cost. A policy that switches every few decisions makes the
-    motion jerky (each switch moves the torque along eq. 15), and the cost charges that directly.
+    the step switched, with or without a cost. The cost charges every switch alike, whatever it
+    moves; a term on the jerk itself (the env's ``jerk_weight``) charges by the motion.
     """
 
     name = "hierarchies"
