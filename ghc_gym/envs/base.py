@@ -40,6 +40,7 @@ from ghc_gym.envs.reset_options import check_hierarchy, reset_hierarchy, start_s
 from ghc_gym.envs.simulation import Simulation
 from ghc_gym.envs.smoothness import SmoothnessMeter
 from ghc_gym.envs.state import capture_state, restore_state
+from ghc_gym.envs.step_info import step_info
 from ghc_gym.envs.tick_log import TickLog
 from ghc_gym.envs.validation import (
     check_bool,
@@ -478,26 +479,7 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         clipped_obs = bool(reason) and not self.observation_space.contains(obs.astype(np.float64))
         if clipped_obs:  # the last state of a failed episode may lie outside the space: say so
             obs = np.clip(obs, self.observation_space.low, self.observation_space.high)
-        info = {
-            "task_errors": self._named_errors(),
-            "tau": self.sim.data.ctrl[self.sim._act].copy(),
-            "alpha": self.alpha,
-            "solver_status": record.status,
-            "active_limits": tuple(sorted(record.active)),
-            "slack_max": record.slack_max,
-            "max_torque_ratio": record.tau_ratio,
-            "torque_rate": smoothness.torque_rate,
-            "torque_variation": smoothness.variation,
-            "jerk": smoothness.jerk,
-            **meter.info(),
-            "reward_terms": terms,
-            "fallback": record.fallback_ticks > 0,
-            "fallback_ticks": record.fallback_ticks,
-            "action_clipped": clipped,
-            "switched": layer.switched,
-            "time": self.time,
-            **self._extra_info(),
-        }
+        info = step_info(self, record, terms, clipped)
         self.last_timing = {"solve_time": record.solve_time, "controller_time": record.controller_time}
         if self.report_timing:
             info.update(self.last_timing)
