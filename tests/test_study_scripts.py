@@ -198,3 +198,27 @@ def test_extra_env_arguments_join_the_tuned_set_up_but_never_replace_it(tmp_path
         runs.train_command(
             "ghc_gym/KukaObstacle-v2", "hierarchies", [0], None, tmp_path, {"control_substeps": 5}
         )
+
+
+def test_switch_pairs_count_every_switch_and_share_the_jerk_out_once():
+    """Against the evaluation's own count: the same switches and jerk, each step counted once."""
+    from ghc_gym.training.evaluate import run_episode
+    from ghc_gym.training.policies import load_policies
+
+    pairs = _load("switch_jerk")
+    env_id = "ghc_gym/KukaObstacle-v2"
+    for spec in ("scripted:near=0.2", "fixed:1>2>3"):
+        env = gym.make(env_id)
+        policy = load_policies(spec, env)[0]
+        result = pairs.switch_pairs(env, policy, [500])
+        metrics, _ = run_episode(env, policy, 500)
+        assert result["switches_per_episode"] == metrics["switches"] > 0
+        assert sum(p["per_episode"] for p in result["pairs"]) == metrics["switches"]
+        assert result["jerk_per_episode"] == pytest.approx(metrics["jerk"], rel=1e-12)
+        share = sum(p["per_episode"] * p["jerk_per_switch"] for p in result["pairs"]) / metrics["jerk"]
+        assert 0 < share <= 1 and share == pytest.approx(result["switch_jerk_share"], rel=1e-12)
+    # A fixed order switches once, from the env's initial hierarchy to its own.
+    (pair,) = result["pairs"]
+    assert pair["to"] == "1>2>3" and pair["from"] != "1>2>3" and pair["per_episode"] == 1
+    with pytest.raises(ValueError, match="env: switch pairs need the hierarchy layer"):
+        pairs.switch_pairs(gym.make(env_id, action="priorities"), policy, [500])

@@ -193,6 +193,26 @@ def test_a_run_plays_in_its_own_set_up_unless_overridden(runs, tmp_path):
     assert row["length"] == 10 and row["setup"] == f"overridden: max_episode_steps 10 (trained with {STEPS})"
 
 
+def test_a_run_whose_env_kwargs_differ_from_the_table_is_named_before_it(runs, tmp_path, capsys):
+    """``--env-kwargs "{}"`` merges nothing: the run keeps its own kwargs, and a line says so."""
+    _, dirs = runs
+    spec = f"sb3:{dirs['ppo']}"
+    base = ["evaluate", "--env", ENV, "--policy", spec, "--episodes", "1", "--no-figures"]
+    capsys.readouterr()
+    assert cli_main([*base, "--env-kwargs", "{}", "--out", str(tmp_path / "a")]) == 0
+    notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
+    assert notes == [
+        f"note: {spec} plays in {ENV} with its run's env kwargs {FAST_KW} beside the table's {{}} "
+        "(its return includes any reward term they set; --env-kwargs sets a key)"
+    ]
+    table = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert table["setups"][spec]["env_kwargs"] == FAST_KW and table["setups"][spec]["note"] == "run"
+    # Setting a key overrides it and the table's set-up then is the run's: no line.
+    override = json.dumps(FAST_KW)
+    assert cli_main([*base, "--env-kwargs", override, "--out", str(tmp_path / "b")]) == 0
+    assert not [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
+
+
 def test_dqn_acts_on_its_hierarchies(runs, tmp_path):
     _, dirs = runs
     env_id = "ghc_gym/KukaPrioritySwitch-v1"

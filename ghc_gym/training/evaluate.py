@@ -20,7 +20,8 @@ episode's torque variation [torque ranges] (all three from :mod:`~ghc_gym.envs.s
 ``saturated_ticks``, control ticks beyond the velocity bound, outside the position range and at
 the torque bound, and ``energy``, the torques' work ``sum |tau . v| dt`` [J]
 (:mod:`~ghc_gym.envs.limit_meter`); ``collisions``, steps with a collision (envs with obstacles);
-``switches``, steps whose action switched to another hierarchy (``info["switched"]``);
+``switches``, steps whose action switched to another hierarchy (``info["switched"]``; a fixed
+order counts one, its first step leaving the env's initial hierarchy);
 ``ended_early``, the fraction of episodes that a failure or an unsafe state ended; ``length``,
 steps per episode. With ``conditions`` (:mod:`~ghc_gym.envs.conditions`) every policy plays
 under them, and ``condition`` names them. ``results.json`` also holds every episode's return
@@ -53,7 +54,9 @@ __all__ = [
     "evaluate",
     "evaluate_conditions",
     "main",
+    "own_setup_notices",
     "parse_condition",
+    "policy_setups",
     "run_episode",
     "with_conditions",
 ]
@@ -251,7 +254,7 @@ def write_video(frames: list[np.ndarray], path: Path, fps: int) -> Path:
         return path.with_suffix(".gif")
 
 
-def _setups(
+def policy_setups(
     specs: Sequence[str], env_id: str | None, env_kwargs: dict[str, Any] | None, max_episode_steps: int | None
 ) -> tuple[RunSetup, dict[str, tuple[RunSetup, str]]]:
     """The table's env set-up, and each spec's set-up with a note on what the command overrode.
@@ -302,6 +305,25 @@ def _setups(
 _MISSING = object()
 
 
+def own_setup_notices(table: RunSetup, setups: dict[str, tuple[RunSetup, str]]) -> list[str]:
+    """One line per learned policy that plays in env kwargs other than the table's.
+
+    Overrides are merged into a run's env kwargs, so a run trained with a shaping term (say
+    ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight: 0}"``):
+    its return then includes the term. These lines say so before the table.
+    """
+    lines = []
+    for spec, (setup, note) in setups.items():
+        if note == "" or (setup.env_id == table.env_id and setup.env_kwargs == table.env_kwargs):
+            continue
+        extra = {k: v for k, v in setup.env_kwargs.items() if table.env_kwargs.get(k, _MISSING) != v}
+        lines.append(
+            f"note: {spec} plays in {setup.env_id} with its run's env kwargs {extra} beside the table's "
+            f"{table.env_kwargs} (its return includes any reward term they set; --env-kwargs sets a key)"
+        )
+    return lines
+
+
 def evaluate(
     specs: Sequence[str],
     env_id: str | None = None,
@@ -340,8 +362,11 @@ def evaluate(
     Returns:
         One row per spec (see the module docstring for the columns).
     """
-    table, setups = _setups(specs, env_id, env_kwargs, max_episode_steps)
+    table, setups = policy_setups(specs, env_id, env_kwargs, max_episode_steps)
     env_id, env_kwargs, max_episode_steps = table.env_id, table.env_kwargs, table.max_episode_steps
+    if verbose:
+        for line in own_setup_notices(table, setups):
+            print(line)
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -524,7 +549,11 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
         "override it, which the table's setup column then says)",
     )
     parser.add_argument(
-        "--env-kwargs", default=None, help="env keyword arguments: YAML/JSON mapping or file (overrides)"
+        "--env-kwargs",
+        default=None,
+        help="env keyword arguments: YAML/JSON mapping or file; merged into each run's own env kwargs, "
+        'key by key ("{}" changes nothing: set a run\'s training-only term to play without it, '
+        'e.g. "{jerk_weight: 0}")',
     )
     parser.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
