@@ -372,14 +372,13 @@ class GHCEnv(EnvHooks, gym.Env, EzPickle):
         The lowest reward a step can pay times :attr:`episode_limit`: a failed or terminated
         episode never returns more than one that runs to that limit, so ending early cannot pay.
         """
-        scale = self.reward_scale
         return failure_penalty(
             self._worst_step_reward(),
-            scale,
-            self.torque_rate_weight,
             self.episode_limit,
-            self.action_layer.max_step_cost,
-            self.jerk_weight,
+            scale=self.reward_scale,
+            torque_rate_weight=self.torque_rate_weight,
+            jerk_weight=self.jerk_weight,
+            max_step_cost=self.action_layer.max_step_cost,
         )
 
     @property

@@ -35,13 +35,23 @@ def reward_scale(policy_period: float, reward_period: float | None) -> float:
 
 def failure_penalty(
     worst_env_reward: float,
-    scale: float,
-    torque_rate_weight: float,
     limit: int,
-    max_step_cost: float = 0.0,
+    *,
+    scale: float = 1.0,
+    torque_rate_weight: float = 0.0,
     jerk_weight: float = 0.0,
+    max_step_cost: float = 0.0,
 ) -> float:
-    """The lowest reward a step can pay (the env's terms scaled, the smoothness terms) times ``limit``."""
+    """The lowest reward a step can pay, times ``limit`` steps.
+
+    Args:
+        worst_env_reward: the lowest sum of the env's own terms in a step (unscaled).
+        limit: the episode's step limit.
+        scale: the factor of the env's terms (:func:`reward_scale`).
+        torque_rate_weight: weight of the ``torque_rate`` term (at most ``MAX_TORQUE_RATE_TERM``).
+        jerk_weight: weight of the ``jerk`` term (at most ``MAX_JERK_TERM``).
+        max_step_cost: the action layer's largest step cost (a switch cost).
+    """
     smoothness = torque_rate_weight * MAX_TORQUE_RATE_TERM + jerk_weight * MAX_JERK_TERM
     return (worst_env_reward * scale - smoothness - max_step_cost) * limit
 
