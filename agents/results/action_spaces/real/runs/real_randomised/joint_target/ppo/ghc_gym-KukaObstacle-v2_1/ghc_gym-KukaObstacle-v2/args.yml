@@ -10,8 +10,8 @@
   - - env_kwargs
     - action: joint_target
       action_options:
-        frequency: 36.26806797609134
-        max_speed: 0.41935949615855206
+        frequency: 12.454932971494303
+        max_speed: 0.6733508504646156
       control_substeps: 25
       mass_mismatch: 0.3
       max_episode_steps: 200
@@ -28,11 +28,11 @@
   - - gym_packages
     - - ghc_gym
   - - hyperparams
-    - batch_size: 64
-      ent_coef: 0.002671094823708604
+    - batch_size: 128
+      ent_coef: 0.007912933837357177
       gamma: 0.95
-      learning_rate: 6.625054063102627e-05
-      n_steps: 256
+      learning_rate: 6.62244828126098e-05
+      n_steps: 1024
       policy_kwargs:
         log_std_init: 0.0
         net_arch:

@@ -1,15 +1,15 @@
 !!python/object/apply:collections.OrderedDict
 - - - batch_size
-    - 64
+    - 128
   - - clip_range
     - 0.2
   - - ent_coef
-    - 0.002671094823708604
+    - 0.007912933837357177
   - - env_kwargs
     - action: joint_target
       action_options:
-        frequency: 36.26806797609134
-        max_speed: 0.41935949615855206
+        frequency: 12.454932971494303
+        max_speed: 0.6733508504646156
       control_substeps: 25
       mass_mismatch: 0.3
       max_episode_steps: 200
@@ -22,7 +22,7 @@
   - - gamma
     - 0.95
   - - learning_rate
-    - 6.625054063102627e-05
+    - 6.62244828126098e-05
   - - max_grad_norm
     - 0.5
   - - n_envs
@@ -30,7 +30,7 @@
   - - n_epochs
     - 10
   - - n_steps
-    - 256
+    - 1024
   - - n_timesteps
     - 300000.0
   - - normalize
