@@ -1,0 +1,47 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 128
+  - - clip_range
+    - 0.2
+  - - ent_coef
+    - 0.007912933837357177
+  - - env_kwargs
+    - action: joint_target
+      action_options:
+        frequency: 12.454932971494303
+        max_speed: 0.6733508504646156
+      control_substeps: 25
+      max_episode_steps: 200
+      preset: real
+      transition_time: 0.1
+  - - gae_lambda
+    - 0.95
+  - - gamma
+    - 0.95
+  - - learning_rate
+    - 6.62244828126098e-05
+  - - max_grad_norm
+    - 0.5
+  - - n_envs
+    - 2
+  - - n_epochs
+    - 10
+  - - n_steps
+    - 1024
+  - - n_timesteps
+    - 1000000.0
+  - - normalize
+    - gamma: 0.95
+      norm_obs: true
+      norm_reward: true
+  - - policy
+    - MlpPolicy
+  - - policy_kwargs
+    - log_std_init: 0.0
+      net_arch:
+        pi:
+        - 256
+        - 256
+        vf:
+        - 256
+        - 256
