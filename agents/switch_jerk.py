@@ -11,7 +11,7 @@ Usage::
 
     python agents/switch_jerk.py --env ghc_gym/KukaObstacle-v2 --episodes 5 --seed 500 \
         --policy "sb3:agents/results/v2/runs/ppo/ghc_gym-KukaObstacle-v2_3" --policy scripted:near=0.2 \
-        --out agents/results/v2/selection/switch_cost/switch_pairs.json
+        --out switch_pairs.json
 
 Learned policies play in their run's set-up unless ``--env-kwargs`` overrides it, as in
 ``ghc-gym evaluate``.
@@ -139,20 +139,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
+    if args.top < 1:
+        parser.error(f"--top must be at least 1, got {args.top}")
+    if args.seed < 0:
+        parser.error(f"--seed must be at least 0, got {args.seed}")
+    if len(set(args.policy)) != len(args.policy):
+        parser.error("--policy: each spec once")
     limit_threads()
-    _, setups = policy_setups(args.policy, args.env, args.env_kwargs, None)
     seeds = list(range(args.seed, args.seed + args.episodes))
     results: dict[str, Any] = {}
-    for spec in args.policy:
-        setup, _ = setups[spec]
-        reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
-        policy = load_policies(spec, reference)[0]
-        reference.close()
-        env = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
-        env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
-        results[spec] = switch_pairs(env, policy, seeds)
-        env.close()
-        print(format_pairs(spec, results[spec], args.top))
+    try:
+        _, setups = policy_setups(args.policy, args.env, args.env_kwargs, None)
+        for spec in args.policy:
+            setup, _ = setups[spec]
+            reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
+            policies = load_policies(spec, reference)
+            reference.close()
+            if len(policies) != 1:
+                parser.error(f"--policy {spec}: one policy per spec, this one stands for {len(policies)}")
+            env = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
+            env = policies[0].wrap_env(env) if hasattr(policies[0], "wrap_env") else env
+            results[spec] = switch_pairs(env, policies[0], seeds) | {"env_kwargs": setup.env_kwargs}
+            env.close()
+            print(format_pairs(spec, results[spec], args.top))
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         meta = {"env_id": args.env, "env_kwargs": args.env_kwargs, "seeds": seeds, "policies": results}

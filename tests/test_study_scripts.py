@@ -207,16 +207,36 @@ def test_switch_pairs_count_every_switch_and_share_the_jerk_out_once():
 
     pairs = _load("switch_jerk")
     env_id = "ghc_gym/KukaObstacle-v2"
+
+    class Record(gym.Wrapper):
+        """Each step's jerk and switch flag, recorded apart from the script."""
+
+        def __init__(self, env):
+            super().__init__(env)
+            self.steps = []
+
+        def step(self, action):
+            out = self.env.step(action)
+            self.steps.append((out[4]["jerk"], out[4]["switched"]))
+            return out
+
     for spec in ("scripted:near=0.2", "fixed:1>2>3"):
-        env = gym.make(env_id)
+        env = Record(gym.make(env_id))
         policy = load_policies(spec, env)[0]
         result = pairs.switch_pairs(env, policy, [500])
-        metrics, _ = run_episode(env, policy, 500)
+        metrics, _ = run_episode(gym.make(env_id), policy, 500)
         assert result["switches_per_episode"] == metrics["switches"] > 0
         assert sum(p["per_episode"] for p in result["pairs"]) == metrics["switches"]
-        assert result["jerk_per_episode"] == pytest.approx(metrics["jerk"], rel=1e-12)
-        share = sum(p["per_episode"] * p["jerk_per_switch"] for p in result["pairs"]) / metrics["jerk"]
-        assert 0 < share <= 1 and share == pytest.approx(result["switch_jerk_share"], rel=1e-12)
+        assert result["jerk_per_episode"] == pytest.approx(metrics["jerk"], rel=1e-9)
+        # A switch's steps: the switch and the next one unless it switches too.
+        flags = [switched for _, switched in env.steps]
+        counted = [f or (k > 0 and flags[k - 1]) for k, f in enumerate(flags)]
+        expected = sum(j for (j, _), c in zip(env.steps, counted, strict=True) if c)
+        assert sum(p["per_episode"] * p["jerk_per_switch"] for p in result["pairs"]) == pytest.approx(
+            expected
+        )
+        share = expected / sum(j for j, _ in env.steps)
+        assert 0 < share < 1 and result["switch_jerk_share"] == pytest.approx(share, rel=1e-9)
     # A fixed order switches once, from the env's initial hierarchy to its own.
     (pair,) = result["pairs"]
     assert pair["to"] == "1>2>3" and pair["from"] != "1>2>3" and pair["per_episode"] == 1

@@ -202,8 +202,8 @@ def test_a_run_whose_env_kwargs_differ_from_the_table_is_named_before_it(runs, t
     assert cli_main([*base, "--env-kwargs", "{}", "--out", str(tmp_path / "a")]) == 0
     notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
     assert notes == [
-        f"note: {spec} plays in {ENV} with its run's env kwargs {FAST_KW} beside the table's {{}} "
-        "(its return includes any reward term they set; --env-kwargs sets a key)"
+        f"note: {spec} plays with its run's env kwargs {FAST_KW} (the table's: {{}}; its return "
+        "includes any reward term they set; --env-kwargs sets a key)"
     ]
     table = json.loads((tmp_path / "a" / "results.json").read_text())
     assert table["setups"][spec]["env_kwargs"] == FAST_KW and table["setups"][spec]["note"] == "run"
@@ -595,3 +595,26 @@ def test_a_condition_replaces_a_randomised_runs_own_conditions():
     }
     assert [r["return"] for r in rows["randomised"]] == [r["return"] for r in rows["plain"]]
     assert rows["plain"][0]["return"] != rows["plain"][1]["return"]  # the delay is played
+
+
+def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run():
+    from ghc_gym.training.evaluate import own_setup_notices
+    from ghc_gym.training.run_setup import RunSetup
+
+    table = RunSetup(ENV, {"jerk_weight": 0.01, "mass_mismatch": 0.3}, None)
+    setups = {
+        "sb3:a": (table, "run"),
+        "sb3:b": (RunSetup(ENV, {"mass_mismatch": 0.1}, None), "run"),
+        "sb3:c": (RunSetup("ghc_gym/KukaForce-v2", {}, None), "run"),
+        "scripted": (table, ""),
+    }
+    lines = own_setup_notices(table, setups, kwargs_given=False)
+    assert lines[0].startswith("note: the table's env kwargs {'jerk_weight': 0.01, 'mass_mismatch': 0.3}")
+    assert lines[1].startswith("note: sb3:b plays with its run's env kwargs {'mass_mismatch': 0.1} and ")
+    assert "without the table's ['jerk_weight']" in lines[1]
+    assert lines[2] == f"note: sb3:c plays in ghc_gym/KukaForce-v2, not the table's {ENV}"
+    assert len(lines) == 3
+    # Under conditions, the condition arguments are replaced and not compared; given kwargs: no table line.
+    lines = own_setup_notices(table, setups, kwargs_given=True, without=["mass_mismatch"])
+    assert [line.split(" plays")[0] for line in lines] == ["note: sb3:b", "note: sb3:c"]
+    assert "{}" in lines[0] and "without the table's ['jerk_weight']" in lines[0]

@@ -48,8 +48,9 @@ def failure_penalty(
         worst_env_reward: the lowest sum of the env's own terms in a step (unscaled).
         limit: the episode's step limit.
         scale: the factor of the env's terms (:func:`reward_scale`).
-        torque_rate_weight: weight of the ``torque_rate`` term (at most ``MAX_TORQUE_RATE_TERM``).
-        jerk_weight: weight of the ``jerk`` term (at most ``MAX_JERK_TERM``).
+        torque_rate_weight: weight of the ``torque_rate`` term (whose unweighted value is at most
+            ``MAX_TORQUE_RATE_TERM``).
+        jerk_weight: weight of the ``jerk`` term (unweighted, at most ``MAX_JERK_TERM``).
         max_step_cost: the action layer's largest step cost (a switch cost).
     """
     smoothness = torque_rate_weight * MAX_TORQUE_RATE_TERM + jerk_weight * MAX_JERK_TERM

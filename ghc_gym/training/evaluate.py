@@ -21,7 +21,7 @@ episode's torque variation [torque ranges] (all three from :mod:`~ghc_gym.envs.s
 the torque bound, and ``energy``, the torques' work ``sum |tau . v| dt`` [J]
 (:mod:`~ghc_gym.envs.limit_meter`); ``collisions``, steps with a collision (envs with obstacles);
 ``switches``, steps whose action switched to another hierarchy (``info["switched"]``; a fixed
-order counts one, its first step leaving the env's initial hierarchy);
+order other than the env's initial hierarchy counts one, its first step);
 ``ended_early``, the fraction of episodes that a failure or an unsafe state ended; ``length``,
 steps per episode. With ``conditions`` (:mod:`~ghc_gym.envs.conditions`) every policy plays
 under them, and ``condition`` names them. ``results.json`` also holds every episode's return
@@ -305,21 +305,52 @@ def policy_setups(
 _MISSING = object()
 
 
-def own_setup_notices(table: RunSetup, setups: dict[str, tuple[RunSetup, str]]) -> list[str]:
-    """One line per learned policy that plays in env kwargs other than the table's.
+def own_setup_notices(
+    table: RunSetup,
+    setups: dict[str, tuple[RunSetup, str]],
+    kwargs_given: bool = True,
+    without: Sequence[str] = (),
+) -> list[str]:
+    """Lines that say which policies play in env kwargs other than the table's.
 
-    Overrides are merged into a run's env kwargs, so a run trained with a shaping term (say
-    ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight: 0}"``):
-    its return then includes the term. These lines say so before the table.
+    Overrides are merged into a run's env kwargs by top-level key, so a run trained with a shaping
+    term (say ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight:
+    0}"``): its return then includes the term. One line per learned spec (its first run, for a
+    glob) whose env or kwargs differ from the table's, naming the differing and the missing
+    keys; with ``kwargs_given`` False and the table's kwargs taken from a run, one line saying
+    that the other policies play in them.
+
+    Args:
+        table: the table's set-up.
+        setups: each spec's set-up and note (:func:`policy_setups`).
+        kwargs_given: whether the command gave env kwargs.
+        without: keys left out of the comparison (the condition arguments a condition replaces).
     """
+
+    def strip(kwargs: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in kwargs.items() if k not in without}
+
+    table_kwargs = strip(table.env_kwargs)
     lines = []
-    for spec, (setup, note) in setups.items():
-        if note == "" or (setup.env_id == table.env_id and setup.env_kwargs == table.env_kwargs):
-            continue
-        extra = {k: v for k, v in setup.env_kwargs.items() if table.env_kwargs.get(k, _MISSING) != v}
+    if not kwargs_given and table_kwargs and any(note == "" for _, note in setups.values()):
         lines.append(
-            f"note: {spec} plays in {setup.env_id} with its run's env kwargs {extra} beside the table's "
-            f"{table.env_kwargs} (its return includes any reward term they set; --env-kwargs sets a key)"
+            f"note: the table's env kwargs {table_kwargs} are the first run's: the policies that are "
+            "not training runs play in them (give --env-kwargs to choose)"
+        )
+    for spec, (setup, note) in setups.items():
+        kwargs = strip(setup.env_kwargs)
+        if note == "" or (setup.env_id == table.env_id and kwargs == table_kwargs):
+            continue
+        if setup.env_id != table.env_id:
+            lines.append(f"note: {spec} plays in {setup.env_id}, not the table's {table.env_id}")
+            continue
+        extra = {k: v for k, v in kwargs.items() if table_kwargs.get(k, _MISSING) != v}
+        missing = sorted(set(table_kwargs) - set(kwargs))
+        lines.append(
+            f"note: {spec} plays with its run's env kwargs {extra}"
+            + (f" and without the table's {missing}" if missing else "")
+            + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
+            "--env-kwargs sets a key)"
         )
     return lines
 
@@ -363,9 +394,10 @@ def evaluate(
         One row per spec (see the module docstring for the columns).
     """
     table, setups = policy_setups(specs, env_id, env_kwargs, max_episode_steps)
+    kwargs_given = env_kwargs is not None
     env_id, env_kwargs, max_episode_steps = table.env_id, table.env_kwargs, table.max_episode_steps
     if verbose:
-        for line in own_setup_notices(table, setups):
+        for line in own_setup_notices(table, setups, kwargs_given=kwargs_given):
             print(line)
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
@@ -509,6 +541,15 @@ def evaluate_conditions(
     condition and policy.
     """
     out_dir = Path(out) if out is not None else None
+    if verbose:
+        table, setups = policy_setups(
+            specs, options.get("env_id"), options.get("env_kwargs"), options.get("max_episode_steps")
+        )
+        notices = own_setup_notices(
+            table, setups, options.get("env_kwargs") is not None, without=list(Conditions().as_dict())
+        )
+        for line in notices:
+            print(line)
     rows: list[dict[str, Any]] = []
     for condition in conditions:
         label = condition_label(condition)
@@ -551,9 +592,10 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
     parser.add_argument(
         "--env-kwargs",
         default=None,
-        help="env keyword arguments: YAML/JSON mapping or file; merged into each run's own env kwargs, "
-        'key by key ("{}" changes nothing: set a run\'s training-only term to play without it, '
-        'e.g. "{jerk_weight: 0}")',
+        help="env keyword arguments: YAML/JSON mapping or file; merged into each run's own env kwargs "
+        "by top-level key, a nested mapping such as action_options replacing the run's whole "
+        '("{}" changes nothing: set a run\'s training-only term to play without it, e.g. '
+        '"{jerk_weight: 0}")',
     )
     parser.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
