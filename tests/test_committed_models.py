@@ -37,7 +37,7 @@ MODELS = {
             "sb3:agents/logs/v2/sac/ghc_gym-KukaObstacle-v2_*",
             n - 1,
         )
-        for n in (1, 2)
+        for n in (1, 2, 3)
     },
     **{
         f"ppo/ghc_gym-{env}_{n}": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", n - 1)
