@@ -30,7 +30,8 @@ import numpy as np
 
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.evaluate import make_env, policy_setups
+from ghc_gym.training.evaluate import make_env, run_episode
+from ghc_gym.training.play_setups import policy_setups
 from ghc_gym.training.policies import load_policies
 
 
@@ -54,31 +55,28 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
         raise ValueError(f"env: switch pairs need the hierarchy layer, not {layer.name!r}")
     count: dict[tuple[str, str], int] = defaultdict(int)
     jerk: dict[tuple[str, str], float] = defaultdict(float)
-    total_jerk = switch_jerk = 0.0
+    totals = {"jerk": 0.0, "switch_jerk": 0.0}
+    env.reset(seed=seeds[0])  # the priorities at reset: the env's own, the same every episode here
+    initial = _name(layer, layer.encode(layer.alpha)) if _is_order(layer) else "initial"
+    episode: dict[str, Any] = {}
+
+    def on_step(action: Any, info: dict[str, Any]) -> None:
+        totals["jerk"] += info["jerk"]
+        if info["switched"]:
+            target = _name(layer, int(np.asarray(action).ravel()[0]))
+            pair = (episode["current"], target)
+            count[pair] += 1
+            jerk[pair] += info["jerk"]
+            totals["switch_jerk"] += info["jerk"]
+            episode["after"], episode["current"] = pair, target
+        elif episode["after"] is not None:  # the step after a switch still carries its motion
+            jerk[episode["after"]] += info["jerk"]
+            totals["switch_jerk"] += info["jerk"]
+            episode["after"] = None
+
     for seed in seeds:
-        if hasattr(policy, "reset"):
-            policy.reset(seed)
-        obs, _ = env.reset(seed=seed)
-        current = _name(layer, layer.encode(layer.alpha)) if _is_order(layer) else "initial"
-        state, start, after = None, np.ones(1, dtype=bool), None
-        while True:
-            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(1, dtype=bool)
-            obs, _, terminated, truncated, info = env.step(action)
-            total_jerk += info["jerk"]
-            if info["switched"]:
-                target = _name(layer, int(np.asarray(action).ravel()[0]))
-                pair = (current, target)
-                count[pair] += 1
-                jerk[pair] += info["jerk"]
-                switch_jerk += info["jerk"]
-                after, current = pair, target
-            elif after is not None:  # the step after a switch still carries its transition
-                jerk[after] += info["jerk"]
-                switch_jerk += info["jerk"]
-                after = None
-            if terminated or truncated:
-                break
+        episode.update(current=initial, after=None)
+        run_episode(env, policy, seed, on_step=on_step)
     episodes = len(seeds)
     pairs = sorted(count, key=lambda p: -count[p])
     return {
@@ -92,8 +90,8 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
             for a, b in pairs
         ],
         "switches_per_episode": sum(count.values()) / episodes,
-        "jerk_per_episode": total_jerk / episodes,
-        "switch_jerk_share": switch_jerk / total_jerk if total_jerk > 0 else 0.0,
+        "jerk_per_episode": totals["jerk"] / episodes,
+        "switch_jerk_share": totals["switch_jerk"] / totals["jerk"] if totals["jerk"] > 0 else 0.0,
     }
 
 

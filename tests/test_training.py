@@ -598,7 +598,7 @@ def test_a_condition_replaces_a_randomised_runs_own_conditions():
 
 
 def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run():
-    from ghc_gym.training.evaluate import own_setup_notices
+    from ghc_gym.training.play_setups import own_setup_notices
     from ghc_gym.training.run_setup import RunSetup
 
     table = RunSetup(ENV, {"jerk_weight": 0.01, "mass_mismatch": 0.3}, None)

@@ -34,7 +34,7 @@ import argparse
 import csv
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +44,8 @@ import numpy as np
 from ghc_gym.envs.conditions import Conditions
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.policies import load_policies, spec_setup
+from ghc_gym.training.play_setups import own_setup_notices, policy_setups
+from ghc_gym.training.policies import load_policies
 from ghc_gym.training.run_setup import RunSetup
 from ghc_gym.training.statistics import summarize
 
@@ -54,9 +55,7 @@ __all__ = [
     "evaluate",
     "evaluate_conditions",
     "main",
-    "own_setup_notices",
     "parse_condition",
-    "policy_setups",
     "run_episode",
     "with_conditions",
 ]
@@ -73,7 +72,12 @@ def make_env(env_id: str, env_kwargs: dict[str, Any], max_episode_steps: int | N
 
 
 def run_episode(
-    env: gym.Env, policy: Any, seed: int, record: bool = False, frames: list | None = None
+    env: gym.Env,
+    policy: Any,
+    seed: int,
+    record: bool = False,
+    frames: list | None = None,
+    on_step: Callable[[Any, dict[str, Any]], None] | None = None,
 ) -> tuple[dict[str, float], dict[str, np.ndarray] | None]:
     """One episode of ``policy`` from ``env.reset(seed=seed)``.
 
@@ -83,6 +87,7 @@ def run_episode(
         seed: the reset seed.
         record: keep the time series (time, priorities, task errors) for figures.
         frames: if given, rendered frames are appended (the env needs ``render_mode="rgb_array"``).
+        on_step: called with each step's action and ``info``, in order.
 
     Returns:
         ``(metrics, series)``; ``series`` is None unless ``record``.
@@ -105,6 +110,8 @@ def run_episode(
         action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start = np.zeros(1, dtype=bool)
         obs, reward, terminated, truncated, info = env.step(action)
+        if on_step is not None:
+            on_step(action, info)
         total += float(reward)
         steps += 1
         errors += [info["task_errors"][n] for n in names]
@@ -252,107 +259,6 @@ def write_video(frames: list[np.ndarray], path: Path, fps: int) -> Path:
     except Exception:  # no ffmpeg backend: fall back to GIF
         imageio.mimsave(path.with_suffix(".gif"), frames, duration=1.0 / fps)
         return path.with_suffix(".gif")
-
-
-def policy_setups(
-    specs: Sequence[str], env_id: str | None, env_kwargs: dict[str, Any] | None, max_episode_steps: int | None
-) -> tuple[RunSetup, dict[str, tuple[RunSetup, str]]]:
-    """The table's env set-up, and each spec's set-up with a note on what the command overrode.
-
-    Learned policies (``sb3:``, ``cmaes:``) play in their run's set-up; ``env_id``,
-    ``env_kwargs`` and ``max_episode_steps`` (None: not given) override it, and the note says so.
-    The others play in the table's set-up: the given one, else the first learned policy's.
-    """
-    learned = {spec: spec_setup(spec) for spec in specs}
-    first = next((s for s in learned.values() if s is not None), None)
-    if env_id is None and first is None:
-        raise ValueError("give --env: no policy is a training run whose env could be used")
-    base_id = env_id if env_id is not None else first.env_id
-    if env_kwargs is not None:
-        base_kwargs = dict(env_kwargs)
-    else:
-        base_kwargs = dict(first.env_kwargs) if first is not None and first.env_id == base_id else {}
-    if max_episode_steps is not None:
-        base_steps = max_episode_steps
-    else:
-        base_steps = first.max_episode_steps if first is not None and first.env_id == base_id else None
-    table = RunSetup(base_id, base_kwargs, base_steps)
-    out: dict[str, tuple[RunSetup, str]] = {}
-    for spec, run in learned.items():
-        if run is None:
-            out[spec] = (table, "")
-            continue
-        changed = []
-        setup_id, kwargs, steps = run.env_id, dict(run.env_kwargs), run.max_episode_steps
-        if env_id is not None and env_id != setup_id:
-            changed.append(f"env {env_id} (trained on {setup_id})")
-            setup_id = env_id
-        if env_kwargs:
-            differing = {k: v for k, v in env_kwargs.items() if kwargs.get(k, _MISSING) != v}
-            if differing:
-                changed.append(f"env kwargs {differing}")
-            kwargs.update(env_kwargs)
-        if max_episode_steps is not None and max_episode_steps != steps:
-            changed.append(f"max_episode_steps {max_episode_steps} (trained with {steps})")
-            steps = max_episode_steps
-        out[spec] = (
-            RunSetup(setup_id, kwargs, steps),
-            "overridden: " + "; ".join(changed) if changed else "run",
-        )
-    return table, out
-
-
-_MISSING = object()
-
-
-def own_setup_notices(
-    table: RunSetup,
-    setups: dict[str, tuple[RunSetup, str]],
-    kwargs_given: bool = True,
-    without: Sequence[str] = (),
-) -> list[str]:
-    """Lines that say which policies play in env kwargs other than the table's.
-
-    Overrides are merged into a run's env kwargs by top-level key, so a run trained with a shaping
-    term (say ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight:
-    0}"``): its return then includes the term. One line per learned spec (its first run, for a
-    glob) whose env or kwargs differ from the table's, naming the differing and the missing
-    keys; with ``kwargs_given`` False and the table's kwargs taken from a run, one line saying
-    that the other policies play in them.
-
-    Args:
-        table: the table's set-up.
-        setups: each spec's set-up and note (:func:`policy_setups`).
-        kwargs_given: whether the command gave env kwargs.
-        without: keys left out of the comparison (the condition arguments a condition replaces).
-    """
-
-    def strip(kwargs: dict[str, Any]) -> dict[str, Any]:
-        return {k: v for k, v in kwargs.items() if k not in without}
-
-    table_kwargs = strip(table.env_kwargs)
-    lines = []
-    if not kwargs_given and table_kwargs and any(note == "" for _, note in setups.values()):
-        lines.append(
-            f"note: the table's env kwargs {table_kwargs} are the first run's: the policies that are "
-            "not training runs play in them (give --env-kwargs to choose)"
-        )
-    for spec, (setup, note) in setups.items():
-        kwargs = strip(setup.env_kwargs)
-        if note == "" or (setup.env_id == table.env_id and kwargs == table_kwargs):
-            continue
-        if setup.env_id != table.env_id:
-            lines.append(f"note: {spec} plays in {setup.env_id}, not the table's {table.env_id}")
-            continue
-        extra = {k: v for k, v in kwargs.items() if table_kwargs.get(k, _MISSING) != v}
-        missing = sorted(set(table_kwargs) - set(kwargs))
-        lines.append(
-            f"note: {spec} plays with its run's env kwargs {extra}"
-            + (f" and without the table's {missing}" if missing else "")
-            + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
-            "--env-kwargs sets a key)"
-        )
-    return lines
 
 
 def evaluate(
