@@ -618,3 +618,43 @@ def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run()
     lines = own_setup_notices(table, setups, kwargs_given=True, without=["mass_mismatch"])
     assert [line.split(" plays")[0] for line in lines] == ["note: sb3:b", "note: sb3:c"]
     assert "{}" in lines[0] and "without the table's ['jerk_weight']" in lines[0]
+
+
+def test_each_run_of_a_glob_plays_in_its_own_set_up_plus_the_override(runs, tmp_path, capsys):
+    """Two runs trained in different env kwargs, evaluated by one glob with an episode-limit
+    override: each plays in its own kwargs (the second's returns are those it has alone), and a
+    run whose limit differs from the table's is named before the table."""
+    import shutil
+
+    from ghc_gym.training.zoo import read_run
+
+    _, dirs = runs
+    name = _name(dirs["ppo"])
+    first, second = tmp_path / "glob" / f"{name}_1", tmp_path / "glob" / f"{name}_2"
+    shutil.copytree(dirs["ppo"], first)
+    shutil.copytree(dirs["ppo"], second)
+    for file in ("args.yml", "config.yml"):
+        path = second / name / file
+        text = path.read_text()
+        assert "control_substeps: 5" in text
+        path.write_text(text.replace("control_substeps: 5", "control_substeps: 4"))
+    assert read_run(second).env_kwargs == {**FAST_KW, "control_substeps": 4}
+    base = ["evaluate", "--max-episode-steps", "10", "--episodes", "2", "--no-figures"]
+    glob = f"sb3:{tmp_path / 'glob' / name}_*"
+    assert cli_main([*base, "--policy", glob, "--out", str(tmp_path / "a")]) == 0
+    assert cli_main([*base, "--policy", f"sb3:{second}", "--out", str(tmp_path / "b")]) == 0
+    assert cli_main([*base, "--policy", f"sb3:{first}", "--out", str(tmp_path / "c")]) == 0
+    (both,) = json.loads((tmp_path / "a" / "results.json").read_text())["episode_returns"].values()
+    (alone,) = json.loads((tmp_path / "b" / "results.json").read_text())["episode_returns"].values()
+    (own,) = json.loads((tmp_path / "c" / "results.json").read_text())["episode_returns"].values()
+    assert both == [own[0], alone[0]] and both[0] != both[1]
+    # The notices: a run whose episode limit is not the table's.
+    from ghc_gym.training.play_setups import own_setup_notices
+    from ghc_gym.training.run_setup import RunSetup
+
+    table = RunSetup(ENV, FAST_KW, None)
+    lines = own_setup_notices(table, {"sb3:a": (RunSetup(ENV, FAST_KW, STEPS), "run")})
+    assert lines == [
+        f"note: sb3:a plays episodes of its run's limit, {STEPS} steps (the table's: the registered; "
+        "--max-episode-steps sets it)"
+    ]

@@ -44,7 +44,7 @@ import numpy as np
 from ghc_gym.envs.conditions import Conditions
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.play_setups import own_setup_notices, policy_setups
+from ghc_gym.training.play_setups import override_setup, own_setup_notices, policy_setups
 from ghc_gym.training.policies import load_policies
 from ghc_gym.training.run_setup import RunSetup
 from ghc_gym.training.statistics import summarize
@@ -301,7 +301,8 @@ def evaluate(
     """
     table, setups = policy_setups(specs, env_id, env_kwargs, max_episode_steps)
     kwargs_given = env_kwargs is not None
-    env_id, env_kwargs, max_episode_steps = table.env_id, table.env_kwargs, table.max_episode_steps
+    overrides = (env_id, env_kwargs, max_episode_steps)
+    env_id = table.env_id
     if verbose:
         for line in own_setup_notices(table, setups, kwargs_given=kwargs_given):
             print(line)
@@ -319,8 +320,8 @@ def evaluate(
         policies = load_policies(spec, reference)
         per_policy = []
         for p_index, policy in enumerate(policies):
-            own = getattr(policy, "setup", None) if note == "run" else None
-            play = own if own is not None else setup
+            own = getattr(policy, "setup", None) if note != "" else None
+            play = override_setup(own, *overrides)[0] if own is not None else setup
             if conditions is not None:
                 kwargs = with_conditions(play.env_kwargs, conditions)
                 play = RunSetup(play.env_id, kwargs, play.max_episode_steps)
@@ -375,17 +376,16 @@ def evaluate(
         meta = {
             "conditions": conditions,
             "env_id": env_id,
-            "env_kwargs": env_kwargs,
+            "env_kwargs": table.env_kwargs,
             "seeds": seeds,
-            "max_episode_steps": max_episode_steps,
+            "max_episode_steps": table.max_episode_steps,
             "results": rows,
             "setups": played,
             "episode_returns": episode_returns,
         }
         (out_dir / "results.json").write_text(json.dumps(meta, indent=2))
-        header = (
-            f"# Evaluation on `{env_id}`\n\nSeeds {seeds[0]}..{seeds[-1]}, env kwargs `{env_kwargs}`.\n\n"
-        )
+        seeds_text = f"Seeds {seeds[0]}..{seeds[-1]}, env kwargs `{table.env_kwargs}`."
+        header = f"# Evaluation on `{env_id}`\n\n{seeds_text}\n\n"
         (out_dir / "results.md").write_text(header + format_table(rows, markdown=True))
         if verbose:
             print(f"wrote {out_dir / 'results.csv'}, results.json, results.md and figures/ in {out_dir}")
