@@ -5,7 +5,7 @@ arm depends on which tasks change rank. For each policy, this plays seeded episo
 per switch pair ``from -> to``, the switches per episode and the joint jerk per switch (the switch
 step and the step after it, in which the motion the switch started still settles, unless that
 step switches again), and the share of the episode's jerk that falls in those steps (each step
-counted once).
+counted once) beside the share of the steps they are.
 
 Usage::
 
@@ -45,7 +45,10 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
 
     Returns:
         ``{"pairs": [{"from", "to", "per_episode", "jerk_per_switch"}, ...] (most frequent
-        first), "switches_per_episode", "jerk_per_episode", "switch_jerk_share"}``.
+        first), "switches_per_episode", "jerk_per_episode", "switch_jerk_share",
+        "switch_step_share"}``: the shares of the jerk and of the steps in switch steps and the
+        steps after them (a policy that switches in most steps has most of its jerk there
+        whatever its switches cost: compare the two shares).
 
     Raises:
         ValueError: the env's action layer is not the hierarchy layer.
@@ -55,14 +58,16 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
         raise ValueError(f"env: switch pairs need the hierarchy layer, not {layer.name!r}")
     count: dict[tuple[str, str], int] = defaultdict(int)
     jerk: dict[tuple[str, str], float] = defaultdict(float)
-    totals = {"jerk": 0.0, "switch_jerk": 0.0}
+    totals = {"jerk": 0.0, "switch_jerk": 0.0, "steps": 0, "switch_steps": 0}
     env.reset(seed=seeds[0])  # the priorities at reset: the env's own, the same every episode here
     initial = _name(layer, layer.encode(layer.alpha)) if _is_order(layer) else "initial"
     episode: dict[str, Any] = {}
 
     def on_step(action: Any, info: dict[str, Any]) -> None:
         totals["jerk"] += info["jerk"]
+        totals["steps"] += 1
         if info["switched"]:
+            totals["switch_steps"] += 1
             target = _name(layer, int(np.asarray(action).ravel()[0]))
             pair = (episode["current"], target)
             count[pair] += 1
@@ -70,6 +75,7 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
             totals["switch_jerk"] += info["jerk"]
             episode["after"], episode["current"] = pair, target
         elif episode["after"] is not None:  # the step after a switch still carries its motion
+            totals["switch_steps"] += 1
             jerk[episode["after"]] += info["jerk"]
             totals["switch_jerk"] += info["jerk"]
             episode["after"] = None
@@ -92,6 +98,7 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
         "switches_per_episode": sum(count.values()) / episodes,
         "jerk_per_episode": totals["jerk"] / episodes,
         "switch_jerk_share": totals["switch_jerk"] / totals["jerk"] if totals["jerk"] > 0 else 0.0,
+        "switch_step_share": totals["switch_steps"] / totals["steps"] if totals["steps"] > 0 else 0.0,
     }
 
 
@@ -114,7 +121,8 @@ def format_pairs(label: str, result: dict[str, Any], top: int) -> str:
         f"### {label}",
         "",
         f"{result['switches_per_episode']:.1f} switches and {result['jerk_per_episode']:.0f} rad/s^2 of jerk "
-        f"per episode, {100 * result['switch_jerk_share']:.0f} % of it in switch steps and the steps after",
+        f"per episode, {100 * result['switch_jerk_share']:.0f} % of it in switch steps and the steps after "
+        f"({100 * result['switch_step_share']:.0f} % of the steps)",
         "",
         "| from | to | per episode | jerk per switch [rad/s^2] |",
         "|---|---|---|---|",

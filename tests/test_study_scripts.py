@@ -237,6 +237,7 @@ def test_switch_pairs_count_every_switch_and_share_the_jerk_out_once():
         )
         share = expected / sum(j for j, _ in env.steps)
         assert 0 < share < 1 and result["switch_jerk_share"] == pytest.approx(share, rel=1e-9)
+        assert result["switch_step_share"] == sum(counted) / len(counted)
     # A fixed order switches once, from the env's initial hierarchy to its own.
     (pair,) = result["pairs"]
     assert pair["to"] == "1>2>3" and pair["from"] != "1>2>3" and pair["per_episode"] == 1
