@@ -243,3 +243,59 @@ def test_switch_pairs_count_every_switch_and_share_the_jerk_out_once():
     assert pair["to"] == "1>2>3" and pair["from"] != "1>2>3" and pair["per_episode"] == 1
     with pytest.raises(ValueError, match="env: switch pairs need the hierarchy layer"):
         pairs.switch_pairs(gym.make(env_id, action="priorities"), policy, [500])
+
+
+def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_does(tmp_path, capsys):
+    """A study sampled by the zoo's own PPO sampler, with known values: the report's best is the
+    highest complete trial, its YAML entry the zoo's conversion, the pruned and failed counted."""
+    import csv
+
+    import optuna
+    import yaml
+    from rl_zoo3.hyperparams_opt import sample_ppo_params
+
+    report = _load("optuna_report")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.create_study(study_name="ghc_gym-KukaObstacle-v2", storage=storage, direction="maximize")
+    values = [-900.0, -350.0, None, -420.0, "fail"]
+
+    def objective(trial):
+        sample_ppo_params(trial, 1, 2, {})
+        value = values[trial.number]
+        trial.report(-1000.0, 10000)
+        if value is None:
+            raise optuna.TrialPruned()
+        if value == "fail":
+            raise RuntimeError("a broken trial")
+        trial.report(value, 50000)
+        return value
+
+    study.optimize(objective, n_trials=len(values), catch=(RuntimeError,))
+    with pytest.raises(ValueError, match="no file"):
+        report.load(tmp_path / "none.db")
+    assert report.main(["--storage", str(tmp_path / "study.db"), "--out", str(tmp_path / "out")]) == 0
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert "5 (3 complete, 1 pruned, 1 failed, 0 running)" in summary
+    assert "## Best trial: 1, value -350.0" in summary
+    ranked = [
+        line.split("|")[1].strip() for line in summary.splitlines() if line.startswith("| ") and "." in line
+    ]
+    assert ranked[-3:] == ["1", "3", "0"]  # the ten best complete trials, best first
+    (entry,) = yaml.safe_load((tmp_path / "out" / "best.yml").read_text()).values()
+    best = study.trials[1]
+    assert entry["gamma"] == pytest.approx(1 - best.params["one_minus_gamma"])
+    assert entry["n_steps"] == 2 ** best.params["n_steps_pow"] == best.user_attrs["n_steps"]
+    assert entry["policy_kwargs"].startswith("dict(net_arch={'pi': [")
+    assert entry["policy_kwargs"].endswith(
+        f"activation_fn=nn.{'Tanh' if best.params['activation_fn'] == 'tanh' else 'ReLU'})"
+    )
+    with (tmp_path / "out" / "trials.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["state"] for r in rows] == ["complete", "complete", "pruned", "complete", "fail"]
+    assert [r["steps"] for r in rows] == ["50000", "50000", "10000", "50000", "10000"]
+    empty = optuna.create_study(study_name="empty", storage=storage)
+    with pytest.raises(ValueError, match="no trial has completed"):
+        report.report(empty)
+    with pytest.raises(ValueError, match="name one with --study-name"):
+        report.load(tmp_path / "study.db")
+    assert empty.study_name == "empty"
