@@ -3,12 +3,13 @@ r"""What a PPO tuning with the zoo's Optuna found: its trials, its best, and tha
 Reads a study written by ``agents/scripts/tune_ppo.sh`` (an SQLite file) and writes, in ``--out``:
 
 - ``trials.csv``: every trial's number, state, value (the mean return of the zoo's last
-  evaluation, 5 episodes on the selection-seeded evaluation env), steps reached, duration and
-  sampled parameters;
+  evaluation of the trial on its evaluation env), evaluations reached (the zoo reports each
+  evaluation by its index), duration and sampled parameters;
 - ``summary.md``: the counts per state, the compute spent, the best trial's hyperparameters beside
   the shipped file's, and the ten best trials;
-- ``best.yml``: the best trial as an entry of the zoo's hyperparameter format (the zoo's own
-  conversion of the sampled parameters), to merge into a ``--conf-file``.
+- ``best.yml``: the shipped file's entry for the env with the best trial's hyperparameters in
+  place of its own (the zoo's conversion of the sampled parameters), a whole entry for a
+  ``--conf-file``.
 
 Usage::
 
@@ -45,7 +46,14 @@ TUNED = (
 
 
 def load(storage: str | Path, study_name: str | None = None) -> optuna.Study:
-    """The study in ``storage`` (a path to an SQLite file or a storage URL).
+    """The study in ``storage``.
+
+    Args:
+        storage: a path to an SQLite file, or a storage URL.
+        study_name: the study (None: the storage's only one).
+
+    Returns:
+        The study.
 
     Raises:
         ValueError: no study there, or several and no ``study_name``.
@@ -75,7 +83,8 @@ def best_hyperparams(trial: FrozenTrial) -> dict[str, Any]:
     return params
 
 
-def _steps(trial: FrozenTrial) -> int:
+def _evaluations(trial: FrozenTrial) -> int:
+    """The evaluations a trial reached (the zoo reports evaluation k at step k)."""
     return max(trial.intermediate_values, default=0)
 
 
@@ -100,6 +109,10 @@ def report(
         study: a finished or partly run study (at least one complete trial).
         shipped: the shipped hyperparameters of the study's env, compared with the best.
 
+    Returns:
+        One row per trial, the summary, and ``{env_id: entry}``: the shipped entry with the best
+        trial's hyperparameters in place of its own.
+
     Raises:
         ValueError: no trial of the study completed.
     """
@@ -114,8 +127,8 @@ def report(
                 "number": t.number,
                 "state": t.state.name.lower(),
                 "value": t.value if t.value is not None else "",
-                "last_evaluation": t.intermediate_values[_steps(t)] if t.intermediate_values else "",
-                "steps": _steps(t),
+                "last_evaluation": t.intermediate_values[_evaluations(t)] if t.intermediate_values else "",
+                "evaluations": _evaluations(t),
                 "seconds": round(_seconds(t), 1),
                 **{k: v for k, v in t.params.items()},
             }
@@ -134,8 +147,8 @@ def report(
         "",
         f"Trials: {len(trials)} ({counts['complete']} complete, {counts['pruned']} pruned, "
         f"{counts['fail']} failed, {counts['running']} running); compute {minutes:.0f} min of one core. "
-        "A trial's value is the mean return of its last evaluation (5 deterministic episodes of the "
-        "evaluation env seeded 500, the selection seeds; the zoo evaluates 5 times per trial).",
+        "A trial's value is the mean return of its last evaluation (the zoo's trial evaluation, "
+        "deterministic; its episodes and evaluations per trial are in the command).",
         "",
         f"## Best trial: {best.number}, value {best.value:.1f}",
         "",
@@ -159,7 +172,7 @@ def report(
             f"{a.get('batch_size', '')} | {p['n_epochs']} | {a.get('gamma', math.nan):.4f} | "
             f"{p['ent_coef']:.2g} | {p['net_arch']} | {p['activation_fn']} | {_seconds(t) / 60:.1f} |"
         )
-    entry = {study.study_name.replace("-", "/", 1): hyper}
+    entry = {study.study_name.replace("-", "/", 1): {**(shipped or {}), **hyper}}
     return rows, "\n".join(lines) + "\n", entry
 
 

@@ -157,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _, setups = policy_setups(args.policy, args.env, args.env_kwargs, None)
         for spec in args.policy:
-            setup, _ = setups[spec]
+            setup = setups[spec].setup
             reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
             policies = load_policies(spec, reference)
             reference.close()

@@ -262,12 +262,12 @@ def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_doe
     def objective(trial):
         sample_ppo_params(trial, 1, 2, {})
         value = values[trial.number]
-        trial.report(-1000.0, 10000)
+        trial.report(-1000.0, 1)  # the zoo reports evaluation k at step k
         if value is None:
             raise optuna.TrialPruned()
         if value == "fail":
             raise RuntimeError("a broken trial")
-        trial.report(value, 50000)
+        trial.report(value, 5)
         return value
 
     study.optimize(objective, n_trials=len(values), catch=(RuntimeError,))
@@ -277,11 +277,12 @@ def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_doe
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "5 (3 complete, 1 pruned, 1 failed, 0 running)" in summary
     assert "## Best trial: 1, value -350.0" in summary
-    ranked = [
-        line.split("|")[1].strip() for line in summary.splitlines() if line.startswith("| ") and "." in line
-    ]
-    assert ranked[-3:] == ["1", "3", "0"]  # the ten best complete trials, best first
-    (entry,) = yaml.safe_load((tmp_path / "out" / "best.yml").read_text()).values()
+    best_rows = summary.split("## The ten best complete trials")[1].splitlines()[4:]
+    ranked = [line.split("|")[1].strip() for line in best_rows if line.startswith("| ")]
+    assert ranked == ["1", "3", "0"]  # the ten best complete trials, best first
+    ((env_id, entry),) = yaml.safe_load((tmp_path / "out" / "best.yml").read_text()).items()
+    assert env_id == "ghc_gym/KukaObstacle-v2"
+    assert entry["n_timesteps"] == 3e5 and entry["normalize"]["norm_obs"]  # the shipped entry's other keys
     best = study.trials[1]
     assert entry["gamma"] == pytest.approx(1 - best.params["one_minus_gamma"])
     assert entry["n_steps"] == 2 ** best.params["n_steps_pow"] == best.user_attrs["n_steps"]
@@ -292,10 +293,9 @@ def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_doe
     with (tmp_path / "out" / "trials.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [r["state"] for r in rows] == ["complete", "complete", "pruned", "complete", "fail"]
-    assert [r["steps"] for r in rows] == ["50000", "50000", "10000", "50000", "10000"]
+    assert [r["evaluations"] for r in rows] == ["5", "5", "1", "5", "1"]
     empty = optuna.create_study(study_name="empty", storage=storage)
     with pytest.raises(ValueError, match="no trial has completed"):
         report.report(empty)
     with pytest.raises(ValueError, match="name one with --study-name"):
         report.load(tmp_path / "study.db")
-    assert empty.study_name == "empty"

@@ -190,7 +190,10 @@ def test_a_run_plays_in_its_own_set_up_unless_overridden(runs, tmp_path):
     ]
     assert cli_main(args) == 0
     (row,) = json.loads((tmp_path / "b" / "results.json").read_text())["results"]
-    assert row["length"] == 10 and row["setup"] == f"overridden: max_episode_steps 10 (trained with {STEPS})"
+    assert (
+        row["length"] == 10
+        and row["setup"] == f"overridden: max_episode_steps 10 (trained with {STEPS} steps)"
+    )
 
 
 def test_a_run_whose_env_kwargs_differ_from_the_table_is_named_before_it(runs, tmp_path, capsys):
@@ -598,18 +601,19 @@ def test_a_condition_replaces_a_randomised_runs_own_conditions():
 
 
 def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run():
-    from ghc_gym.training.play_setups import own_setup_notices
+    from ghc_gym.training.play_setups import SpecSetup, own_setup_notices
     from ghc_gym.training.run_setup import RunSetup
 
     table = RunSetup(ENV, {"jerk_weight": 0.01, "mass_mismatch": 0.3}, None)
+    other = RunSetup(ENV, {"mass_mismatch": 0.1}, None)
     setups = {
-        "sb3:a": (table, "run"),
-        "sb3:b": (RunSetup(ENV, {"mass_mismatch": 0.1}, None), "run"),
-        "sb3:c": (RunSetup("ghc_gym/KukaForce-v2", {}, None), "run"),
-        "scripted": (table, ""),
+        "sb3:a": SpecSetup(table, "run", (table,)),
+        "sb3:b": SpecSetup(other, "run", (other,)),
+        "sb3:c": SpecSetup(RunSetup("ghc_gym/KukaForce-v2", {}, None), "run"),
+        "scripted": SpecSetup(table, ""),
     }
     lines = own_setup_notices(table, setups, kwargs_given=False)
-    assert lines[0].startswith("note: the table's env kwargs {'jerk_weight': 0.01, 'mass_mismatch': 0.3}")
+    assert lines[0].startswith("note: the table's env kwargs {'jerk_weight': 0.01, 'mass_mismatch': 0.3} is")
     assert lines[1].startswith("note: sb3:b plays with its run's env kwargs {'mass_mismatch': 0.1} and ")
     assert "without the table's ['jerk_weight']" in lines[1]
     assert lines[2] == f"note: sb3:c plays in ghc_gym/KukaForce-v2, not the table's {ENV}"
@@ -618,6 +622,23 @@ def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run()
     lines = own_setup_notices(table, setups, kwargs_given=True, without=["mass_mismatch"])
     assert [line.split(" plays")[0] for line in lines] == ["note: sb3:b", "note: sb3:c"]
     assert "{}" in lines[0] and "without the table's ['jerk_weight']" in lines[0]
+    # A glob: one line per run that differs, named by its place; an episode limit taken from a run.
+    limited = RunSetup(ENV, table.env_kwargs, 25)
+    glob = {"sb3:g*": SpecSetup(table, "run", (table, other, limited)), "scripted": SpecSetup(limited, "")}
+    lines = own_setup_notices(limited, glob, kwargs_given=True, steps_given=False)
+    assert lines[0] == (
+        "note: the table's episode limit (25 steps) is the first run's: the policies that are not training "
+        "runs play in them (give --env-kwargs or --max-episode-steps to choose)"
+    )
+    assert lines[1] == (
+        "note: sb3:g* (run 1 of 3) plays episodes of its run's limit (the registered limit; the table's: "
+        "25 steps; --max-episode-steps sets it)"
+    )
+    assert lines[2].startswith(
+        "note: sb3:g* (run 2 of 3) plays with its run's env kwargs {'mass_mismatch': 0.1}"
+    )
+    assert lines[3].startswith("note: sb3:g* (run 2 of 3) plays episodes of its run's limit")
+    assert len(lines) == 4  # run 3 plays in the table's set-up
 
 
 def test_each_run_of_a_glob_plays_in_its_own_set_up_plus_the_override(runs, tmp_path, capsys):
@@ -648,13 +669,10 @@ def test_each_run_of_a_glob_plays_in_its_own_set_up_plus_the_override(runs, tmp_
     (alone,) = json.loads((tmp_path / "b" / "results.json").read_text())["episode_returns"].values()
     (own,) = json.loads((tmp_path / "c" / "results.json").read_text())["episode_returns"].values()
     assert both == [own[0], alone[0]] and both[0] != both[1]
-    # The notices: a run whose episode limit is not the table's.
-    from ghc_gym.training.play_setups import own_setup_notices
-    from ghc_gym.training.run_setup import RunSetup
-
-    table = RunSetup(ENV, FAST_KW, None)
-    lines = own_setup_notices(table, {"sb3:a": (RunSetup(ENV, FAST_KW, STEPS), "run")})
-    assert lines == [
-        f"note: sb3:a plays episodes of its run's limit, {STEPS} steps (the table's: the registered; "
-        "--max-episode-steps sets it)"
-    ]
+    table = json.loads((tmp_path / "a" / "results.json").read_text())
+    runs = table["setups"][glob]["runs"]
+    assert [r["env_kwargs"]["control_substeps"] for r in runs] == [5, 4]
+    assert all(r["max_episode_steps"] == 10 for r in runs)
+    assert table["setups"][glob]["note"] == f"overridden: max_episode_steps 10 (trained with {STEPS} steps)"
+    notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
+    assert [n.split(" plays")[0] for n in notes if glob in n] == [f"note: {glob} (run 2 of 2)"]

@@ -3,7 +3,9 @@
 # steps, TPE sampler (5 random trials first), median pruner, 5 evaluation episodes at each of 5
 # points per trial on an evaluation env seeded 500 (selection seeds, never the held-out 1000+).
 # The study is kept in agents/logs/v2/optuna/<env>.db: running the script again resumes it up to
-# 20 trials in all (a trial cut off by a stopped run is marked failed and run again).
+# 20 trials in all (a trial cut off by a stopped run is marked failed and run again; one tuning per
+# env at a time). The sampler is seeded again on a resume, so a study stopped within its 5 random
+# start-up trials repeats their points; stopped later, TPE samples from the whole history.
 # The zoo prints the best trial's hyperparameters and writes its report under agents/logs/v2/optuna/ppo/.
 # Usage: agents/scripts/tune_ppo.sh ENV_ID   e.g. tune_ppo.sh ghc_gym/KukaCrossing-v1
 set -euo pipefail
@@ -13,6 +15,8 @@ name="${1//\//-}"
 folder=agents/logs/v2/optuna
 storage="sqlite:///$folder/$name.db"
 mkdir -p "$folder"
+exec 9>"$folder/$name.lock"
+flock -n 9 || { echo "tune_ppo.sh: a tuning of $1 is running already ($folder/$name.lock)" >&2; exit 1; }
 python - "$storage" "$name" <<'PY'
 import sys
 
@@ -25,7 +29,7 @@ try:
 except KeyError:
     sys.exit(0)  # a new study
 for trial in study.get_trials(states=[TrialState.RUNNING]):
-    study._storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
+    study.tell(trial.number, state=TrialState.FAIL)
     print(f"trial {trial.number} was cut off: marked failed")
 PY
 conf="$(python -c 'import ghc_gym.training.config as c; print(c.default_conf_file("ppo"))')"

@@ -304,7 +304,10 @@ def evaluate(
     overrides = (env_id, env_kwargs, max_episode_steps)
     env_id = table.env_id
     if verbose:
-        for line in own_setup_notices(table, setups, kwargs_given=kwargs_given):
+        notices = own_setup_notices(
+            table, setups, kwargs_given=kwargs_given, steps_given=max_episode_steps is not None
+        )
+        for line in notices:
             print(line)
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
@@ -315,16 +318,24 @@ def evaluate(
     seeds = [seed + k for k in range(episodes)]
     for index, spec in enumerate(specs):
         slug = f"{index + 1:02d}_{_slug(spec)}"
-        setup, note = setups[spec]
+        setup, note, _ = setups[spec]
         reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
         policies = load_policies(spec, reference)
         per_policy = []
+        runs_played = []
         for p_index, policy in enumerate(policies):
             own = getattr(policy, "setup", None) if note != "" else None
             play = override_setup(own, *overrides)[0] if own is not None else setup
             if conditions is not None:
                 kwargs = with_conditions(play.env_kwargs, conditions)
                 play = RunSetup(play.env_id, kwargs, play.max_episode_steps)
+            runs_played.append(
+                {
+                    "env_id": play.env_id,
+                    "env_kwargs": play.env_kwargs,
+                    "max_episode_steps": play.max_episode_steps,
+                }
+            )
             env = make_env(play.env_id, play.env_kwargs, play.max_episode_steps)
             env = policy.wrap_env(env) if hasattr(policy, "wrap_env") else env
             results = []
@@ -338,7 +349,7 @@ def evaluate(
                     plot_episode(
                         series,
                         env.unwrapped.task_names,
-                        f"{env_id}, {spec}, seed {s}: return {metrics['return']:.1f}",
+                        f"{play.env_id}, {spec}, seed {s}: return {metrics['return']:.1f}",
                         out_dir / "figures" / f"{slug}.png",
                     )
             env.close()
@@ -359,12 +370,7 @@ def evaluate(
         if conditions is not None:
             row["condition"] = condition_label(conditions)
         rows.append(row)
-        played[spec] = {
-            "env_id": setup.env_id,
-            "env_kwargs": setup.env_kwargs,
-            "max_episode_steps": setup.max_episode_steps,
-            "note": note,
-        }
+        played[spec] = {**runs_played[0], "note": note, "runs": runs_played}
         episode_returns[spec] = [[m["return"] for m in results] for results in per_policy]
     if verbose:
         print(format_table(rows), end="")
@@ -452,7 +458,11 @@ def evaluate_conditions(
             specs, options.get("env_id"), options.get("env_kwargs"), options.get("max_episode_steps")
         )
         notices = own_setup_notices(
-            table, setups, options.get("env_kwargs") is not None, without=list(Conditions().as_dict())
+            table,
+            setups,
+            options.get("env_kwargs") is not None,
+            without=list(Conditions().as_dict()),
+            steps_given=options.get("max_episode_steps") is not None,
         )
         for line in notices:
             print(line)

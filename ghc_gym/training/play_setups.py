@@ -10,27 +10,48 @@ table's, so that a training-only reward term is never scored unnoticed.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
-from ghc_gym.training.policies import spec_setup
+from ghc_gym.training.policies import spec_setups
 from ghc_gym.training.run_setup import RunSetup
 
-__all__ = ["override_setup", "own_setup_notices", "policy_setups"]
+__all__ = ["SpecSetup", "override_setup", "own_setup_notices", "policy_setups"]
 
 _MISSING = object()
 
 
+class SpecSetup(NamedTuple):
+    """Where a spec's policies play.
+
+    Attributes:
+        setup: its first run's set-up with the command's overrides (the table's for a spec that is
+            not a training run).
+        note: ``""`` (not a training run), ``"run"`` (every run in its own set-up) or
+            ``"overridden: ..."`` (what the command changed in any of its runs).
+        runs: each run's set-up with the overrides, in the order its policies load (empty for a
+            spec that is not a training run).
+    """
+
+    setup: RunSetup
+    note: str
+    runs: tuple[RunSetup, ...] = ()
+
+
 def policy_setups(
     specs: Sequence[str], env_id: str | None, env_kwargs: dict[str, Any] | None, max_episode_steps: int | None
-) -> tuple[RunSetup, dict[str, tuple[RunSetup, str]]]:
-    """The table's env set-up, and each spec's set-up with a note on what the command overrode.
+) -> tuple[RunSetup, dict[str, SpecSetup]]:
+    """The table's env set-up, and where each spec's policies play.
 
-    Learned policies (``sb3:``, ``cmaes:``) play in their run's set-up; ``env_id``,
-    ``env_kwargs`` and ``max_episode_steps`` (None: not given) override it, and the note says so.
-    The others play in the table's set-up: the given one, else the first learned policy's.
+    Learned policies (``sb3:``, ``cmaes:``, ``rllib:``) play in their run's set-up, each run of a
+    glob in its own; ``env_id``, ``env_kwargs`` and ``max_episode_steps`` (None: not given)
+    override it, and the note says so. The others play in the table's set-up: the given one, else
+    the first learned policy's first run's.
+
+    Raises:
+        ValueError: no ``env_id`` and no policy is a training run.
     """
-    learned = {spec: spec_setup(spec) for spec in specs}
-    first = next((s for s in learned.values() if s is not None), None)
+    learned = {spec: spec_setups(spec) for spec in specs}
+    first = next((runs[0] for runs in learned.values() if runs), None)
     if env_id is None and first is None:
         raise ValueError("give --env: no policy is a training run whose env could be used")
     base_id = env_id if env_id is not None else first.env_id
@@ -43,13 +64,18 @@ def policy_setups(
     else:
         base_steps = first.max_episode_steps if first is not None and first.env_id == base_id else None
     table = RunSetup(base_id, base_kwargs, base_steps)
-    out: dict[str, tuple[RunSetup, str]] = {}
-    for spec, run in learned.items():
-        if run is None:
-            out[spec] = (table, "")
+    out: dict[str, SpecSetup] = {}
+    for spec, runs in learned.items():
+        if not runs:
+            out[spec] = SpecSetup(table, "")
             continue
-        setup, changed = override_setup(run, env_id, env_kwargs, max_episode_steps)
-        out[spec] = (setup, "overridden: " + "; ".join(changed) if changed else "run")
+        played, changed = [], []
+        for run in runs:
+            setup, phrases = override_setup(run, env_id, env_kwargs, max_episode_steps)
+            played.append(setup)
+            changed += [p for p in phrases if p not in changed]
+        note = "overridden: " + "; ".join(changed) if changed else "run"
+        out[spec] = SpecSetup(played[0], note, tuple(played))
     return table, out
 
 
@@ -81,32 +107,37 @@ def override_setup(
             changed.append(f"env kwargs {differing}")
         kwargs.update(env_kwargs)
     if max_episode_steps is not None and max_episode_steps != steps:
-        changed.append(f"max_episode_steps {max_episode_steps} (trained with {steps})")
+        changed.append(f"max_episode_steps {max_episode_steps} (trained with {_limit(steps)})")
         steps = max_episode_steps
     return RunSetup(setup_id, kwargs, steps), changed
 
 
 def own_setup_notices(
     table: RunSetup,
-    setups: dict[str, tuple[RunSetup, str]],
+    setups: dict[str, SpecSetup],
     kwargs_given: bool = True,
     without: Sequence[str] = (),
+    steps_given: bool = True,
 ) -> list[str]:
     """Lines that say which policies play in env kwargs or episode limits other than the table's.
 
     Overrides are merged into a run's env kwargs by top-level key, so a run trained with a shaping
     term (say ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight:
-    0}"``): its return then includes the term. One line per learned spec (its first run, for a
-    glob) whose env or kwargs differ from the table's, naming the differing and the missing
-    keys; with ``kwargs_given`` False and the table's kwargs taken from a run, one line saying
-    that the other policies play in them; one line per learned spec whose episode limit differs
-    from the table's.
+    0}"``): its return then includes the term. One line per learned run (``spec``, or ``spec (run
+    k of n)`` for a glob) whose env or kwargs differ from the table's, naming the differing and
+    the missing keys, and one per learned run whose episode limit differs; when the table's env
+    kwargs or episode limit were not given but taken from a run, one line saying that the
+    policies that are not training runs play in them.
 
     Args:
         table: the table's set-up.
-        setups: each spec's set-up and note (:func:`policy_setups`).
+        setups: where each spec's policies play (:func:`policy_setups`).
         kwargs_given: whether the command gave env kwargs.
         without: keys left out of the comparison (the condition arguments a condition replaces).
+        steps_given: whether the command gave the episode limit.
+
+    Returns:
+        The lines, in the order of the specs and their runs.
     """
 
     def strip(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -114,34 +145,42 @@ def own_setup_notices(
 
     table_kwargs = strip(table.env_kwargs)
     lines = []
-    if not kwargs_given and table_kwargs and any(note == "" for _, note in setups.values()):
+    others = any(entry.note == "" for entry in setups.values())
+    taken = []
+    if not kwargs_given and table_kwargs:
+        taken.append(f"env kwargs {table_kwargs}")
+    if not steps_given and table.max_episode_steps is not None:
+        taken.append(f"episode limit ({_limit(table.max_episode_steps)})")
+    if others and taken:
         lines.append(
-            f"note: the table's env kwargs {table_kwargs} are the first run's: the policies that are "
-            "not training runs play in them (give --env-kwargs to choose)"
+            f"note: the table's {' and '.join(taken)} {'are' if len(taken) > 1 else 'is'} the first run's: "
+            "the policies that are not "
+            "training runs play in them (give --env-kwargs or --max-episode-steps to choose)"
         )
-    for spec, (setup, note) in setups.items():
-        if note == "":
-            continue
-        if setup.env_id != table.env_id:
-            lines.append(f"note: {spec} plays in {setup.env_id}, not the table's {table.env_id}")
-            continue
-        kwargs = strip(setup.env_kwargs)
-        if kwargs != table_kwargs:
-            extra = {k: v for k, v in kwargs.items() if table_kwargs.get(k, _MISSING) != v}
-            missing = sorted(set(table_kwargs) - set(kwargs))
-            lines.append(
-                f"note: {spec} plays with its run's env kwargs {extra}"
-                + (f" and without the table's {missing}" if missing else "")
-                + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
-                "--env-kwargs sets a key)"
-            )
-        if setup.max_episode_steps != table.max_episode_steps:
-            lines.append(
-                f"note: {spec} plays episodes of its run's limit, {_limit(setup.max_episode_steps)} steps "
-                f"(the table's: {_limit(table.max_episode_steps)}; --max-episode-steps sets it)"
-            )
+    for spec, entry in setups.items():
+        runs = entry.runs or ((entry.setup,) if entry.note else ())
+        for k, setup in enumerate(runs):
+            label = spec if len(runs) == 1 else f"{spec} (run {k + 1} of {len(runs)})"
+            if setup.env_id != table.env_id:
+                lines.append(f"note: {label} plays in {setup.env_id}, not the table's {table.env_id}")
+                continue
+            kwargs = strip(setup.env_kwargs)
+            if kwargs != table_kwargs:
+                extra = {k: v for k, v in kwargs.items() if table_kwargs.get(k, _MISSING) != v}
+                missing = sorted(set(table_kwargs) - set(kwargs))
+                lines.append(
+                    f"note: {label} plays with its run's env kwargs {extra}"
+                    + (f" and without the table's {missing}" if missing else "")
+                    + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
+                    "--env-kwargs sets a key)"
+                )
+            if setup.max_episode_steps != table.max_episode_steps:
+                lines.append(
+                    f"note: {label} plays episodes of its run's limit ({_limit(setup.max_episode_steps)}; "
+                    f"the table's: {_limit(table.max_episode_steps)}; --max-episode-steps sets it)"
+                )
     return lines
 
 
 def _limit(steps: int | None) -> str:
-    return "the registered" if steps is None else str(steps)
+    return "the registered limit" if steps is None else f"{steps} steps"

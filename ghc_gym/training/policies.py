@@ -49,6 +49,7 @@ __all__ = [
     "ScriptedPolicy",
     "load_policies",
     "spec_setup",
+    "spec_setups",
 ]
 
 
@@ -226,29 +227,46 @@ def _is_rllib_run(path: str) -> bool:
 
 def spec_setup(spec: str) -> RunSetup | None:
     """The training set-up of a learned spec's first run (``sb3:``, ``cmaes:``, ``rllib:``; else None)."""
+    setups = spec_setups(spec)
+    return setups[0] if setups else None
+
+
+def spec_setups(spec: str) -> list[RunSetup] | None:
+    """The training set-up of each run a learned spec names, in the order of :func:`load_policies`.
+
+    None: not a learned spec, or a CMA-ES profile without its run's configuration.
+    """
     kind, _, arg = spec.partition(":")
     if kind == "rllib":
         import json
 
-        path = Path(_paths(arg, _is_rllib_run)[0])
-        path = path.parent if path.name == "checkpoint" else path
-        record = json.loads((path / "ghc_gym_run.json").read_text())
-        return RunSetup(record["env_id"], dict(record["env_kwargs"]), record["max_episode_steps"])
+        out = []
+        for match in _paths(arg, _is_rllib_run):
+            path = Path(match)
+            path = path.parent if path.name == "checkpoint" else path
+            record = json.loads((path / "ghc_gym_run.json").read_text())
+            out.append(RunSetup(record["env_id"], dict(record["env_kwargs"]), record["max_episode_steps"]))
+        return out
     if kind == "sb3":
         from ghc_gym.training.zoo import read_run
 
-        run = read_run(_paths(arg, _is_run)[0])
-        return RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps)
+        runs = [read_run(p) for p in _paths(arg, _is_run)]
+        return [RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps) for run in runs]
     if kind == "cmaes":
-        from ghc_gym.training.train import read_run_config
-
-        path = Path(_paths(arg, _is_profile)[0])
-        config = read_run_config(path if path.is_dir() else path.parent)
-        if config.get("env_id"):
-            return RunSetup(
-                config["env_id"], dict(config.get("env_kwargs") or {}), config.get("max_episode_steps")
-            )
+        setups = [_profile_setup(p) for p in _paths(arg, _is_profile)]
+        return setups if all(s is not None for s in setups) else None
     return None
+
+
+def _profile_setup(match: str) -> RunSetup | None:
+    """The set-up of a CMA-ES run's configuration (None: a profile file without one)."""
+    from ghc_gym.training.train import read_run_config
+
+    path = Path(match)
+    config = read_run_config(path if path.is_dir() else path.parent)
+    if not config.get("env_id"):
+        return None
+    return RunSetup(config["env_id"], dict(config.get("env_kwargs") or {}), config.get("max_episode_steps"))
 
 
 def _is_profile(path: str) -> bool:
@@ -320,7 +338,12 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     if kind == "cmaes":
         from ghc_gym.training.cmaes import ProfilePolicy
 
-        return [ProfilePolicy.load(p, env) for p in _paths(arg, _is_profile)]
+        policies = []
+        for p in _paths(arg, _is_profile):
+            policy = ProfilePolicy.load(p, env)
+            policy.setup = _profile_setup(p)  # the env of its run (None: a bare profile file)
+            policies.append(policy)
+        return policies
     if kind == "rllib":
         try:
             from ghc_gym.training.rllib_policy import RLlibPolicy
