@@ -30,6 +30,8 @@ import yaml
 from optuna.trial import FrozenTrial, TrialState
 from rl_zoo3.hyperparams_opt import convert_onpolicy_params
 
+#: The repository (its absolute path is left out of the recorded command).
+ROOT = Path(__file__).resolve().parents[1]
 #: The hyperparameters the zoo's PPO sampler chooses, in the order of the tables.
 TUNED = (
     "learning_rate",
@@ -140,10 +142,11 @@ def report(
     }
     minutes = sum(s for s in (_seconds(t) for t in trials) if not math.isnan(s)) / 60
     attrs = study.user_attrs
+    command = str(attrs.get("command", "(not recorded)")).replace(f"{ROOT}/", "")
     lines = [
         f"# PPO tuning of `{study.study_name}` (the zoo's Optuna)",
         "",
-        f"Command: `{attrs.get('command', '(not recorded)')}`",
+        f"Command: `{command}`",
         "",
         f"Trials: {len(trials)} ({counts['complete']} complete, {counts['pruned']} pruned, "
         f"{counts['fail']} failed, {counts['running']} running); compute {minutes:.0f} min of one core. "

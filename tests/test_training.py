@@ -639,6 +639,13 @@ def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run()
     )
     assert lines[3].startswith("note: sb3:g* (run 2 of 3) plays episodes of its run's limit")
     assert len(lines) == 4  # run 3 plays in the table's set-up
+    # A glob whose runs all differ alike: one line for all.
+    alike = {"sb3:g*": SpecSetup(other, "run", (other, other))}
+    assert own_setup_notices(table, alike, without=["mass_mismatch"]) == [
+        "note: sb3:g* (each of its 2 runs) plays with its run's env kwargs {} and without the table's "
+        "['jerk_weight'] (the table's: {'jerk_weight': 0.01}; its return includes any reward term they set; "
+        "--env-kwargs sets a key)"
+    ]
 
 
 def test_each_run_of_a_glob_plays_in_its_own_set_up_plus_the_override(runs, tmp_path, capsys):

@@ -123,10 +123,11 @@ def own_setup_notices(
 
     Overrides are merged into a run's env kwargs by top-level key, so a run trained with a shaping
     term (say ``jerk_weight``) keeps it unless the command sets it (``--env-kwargs "{jerk_weight:
-    0}"``): its return then includes the term. One line per learned run (``spec``, or ``spec (run
-    k of n)`` for a glob) whose env or kwargs differ from the table's, naming the differing and
-    the missing keys, and one per learned run whose episode limit differs; when the table's env
-    kwargs or episode limit were not given but taken from a run, one line saying that the
+    0}"``): its return then includes the term. One line per learned run whose env or kwargs
+    differ from the table's, naming the differing and the missing keys, and one per learned run
+    whose episode limit differs (a run is ``spec``, or ``spec (run k of n)`` for a glob; a glob
+    whose runs are alike gets its lines once, as ``spec (each of its n runs)``); when the table's
+    env kwargs or episode limit were not given but taken from a run, one line saying that the
     policies that are not training runs play in them.
 
     Args:
@@ -159,27 +160,44 @@ def own_setup_notices(
         )
     for spec, entry in setups.items():
         runs = entry.runs or ((entry.setup,) if entry.note else ())
-        for k, setup in enumerate(runs):
+        notes = [_run_notes(setup, table, table_kwargs, strip) for setup in runs]
+        if len(runs) > 1 and all(n == notes[0] for n in notes):  # a glob of runs alike: one line each
+            lines += [n.format(label=f"{spec} (each of its {len(runs)} runs)") for n in notes[0]]
+            continue
+        for k, run_notes in enumerate(notes):
             label = spec if len(runs) == 1 else f"{spec} (run {k + 1} of {len(runs)})"
-            if setup.env_id != table.env_id:
-                lines.append(f"note: {label} plays in {setup.env_id}, not the table's {table.env_id}")
-                continue
-            kwargs = strip(setup.env_kwargs)
-            if kwargs != table_kwargs:
-                extra = {k: v for k, v in kwargs.items() if table_kwargs.get(k, _MISSING) != v}
-                missing = sorted(set(table_kwargs) - set(kwargs))
-                lines.append(
-                    f"note: {label} plays with its run's env kwargs {extra}"
-                    + (f" and without the table's {missing}" if missing else "")
-                    + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
-                    "--env-kwargs sets a key)"
-                )
-            if setup.max_episode_steps != table.max_episode_steps:
-                lines.append(
-                    f"note: {label} plays episodes of its run's limit ({_limit(setup.max_episode_steps)}; "
-                    f"the table's: {_limit(table.max_episode_steps)}; --max-episode-steps sets it)"
-                )
+            lines += [n.format(label=label) for n in run_notes]
     return lines
+
+
+def _run_notes(setup: RunSetup, table: RunSetup, table_kwargs: dict[str, Any], strip: Any) -> list[str]:
+    """The notes of one run against the table, with a ``{label}`` field for its name."""
+    if setup.env_id != table.env_id:
+        return ["note: {label}" + _braces(f" plays in {setup.env_id}, not the table's {table.env_id}")]
+    out = []
+    kwargs = strip(setup.env_kwargs)
+    if kwargs != table_kwargs:
+        extra = {key: v for key, v in kwargs.items() if table_kwargs.get(key, _MISSING) != v}
+        missing = sorted(set(table_kwargs) - set(kwargs))
+        text = (
+            f" plays with its run's env kwargs {extra}"
+            + (f" and without the table's {missing}" if missing else "")
+            + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
+            "--env-kwargs sets a key)"
+        )
+        out.append("note: {label}" + _braces(text))
+    if setup.max_episode_steps != table.max_episode_steps:
+        text = (
+            f" plays episodes of its run's limit ({_limit(setup.max_episode_steps)}; "
+            f"the table's: {_limit(table.max_episode_steps)}; --max-episode-steps sets it)"
+        )
+        out.append("note: {label}" + _braces(text))
+    return out
+
+
+def _braces(text: str) -> str:
+    """``text`` safe inside a format string (its braces doubled)."""
+    return text.replace("{", "{{").replace("}", "}}")
 
 
 def _limit(steps: int | None) -> str:
