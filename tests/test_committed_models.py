@@ -31,6 +31,11 @@ MODELS = {
         )
         for n, index in ((4, 1), (5, 2))
     },
+    "sac/ghc_gym-KukaCrossing-v1_2": (
+        "KukaCrossing-v1/extra_sac",
+        "sb3:agents/logs/v2/sac/ghc_gym-KukaCrossing-v1_*",
+        1,
+    ),
     **{
         f"sac/ghc_gym-KukaObstacle-v2_{n}": (
             "KukaObstacle-v2/extra_sac",
