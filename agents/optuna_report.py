@@ -6,7 +6,8 @@ Reads a study written by ``agents/scripts/tune_ppo.sh`` (an SQLite file) and wri
   evaluation of the trial on its evaluation env), evaluations reached (the zoo reports each
   evaluation by its index), duration and sampled parameters;
 - ``summary.md``: the counts per state, the compute spent, the best trial's hyperparameters beside
-  the shipped file's, and the ten best trials;
+  the shipped file's, the score of a run of the shipped hyperparameters in the same protocol
+  (``--shipped-run``), and the ten best trials;
 - ``best.yml``: the shipped file's entry for the env with the best trial's hyperparameters in
   place of its own (the zoo's conversion of the sampled parameters), a whole entry for a
   ``--conf-file``.
@@ -14,7 +15,8 @@ Reads a study written by ``agents/scripts/tune_ppo.sh`` (an SQLite file) and wri
 Usage::
 
     python agents/optuna_report.py --storage agents/logs/v2/optuna/ghc_gym-KukaObstacle-v2.db \
-        --out agents/results/v2/tuning/KukaObstacle-v2
+        --out agents/results/v2/tuning/KukaObstacle-v2 \
+        --shipped-run agents/logs/v2/optuna/shipped/ppo/ghc_gym-KukaObstacle-v2_1
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
@@ -102,14 +105,31 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def baseline_evaluations(run: str | Path) -> tuple[list[int], list[float]]:
+    """A training run's evaluations (the zoo's ``evaluations.npz``): steps and mean returns.
+
+    Raises:
+        ValueError: the run has no evaluations.
+    """
+    path = Path(run) / "evaluations.npz"
+    if not path.is_file():
+        raise ValueError(f"--shipped-run: no evaluations.npz in {run}")
+    data = np.load(path)
+    return [int(t) for t in data["timesteps"]], [float(r) for r in data["results"].mean(axis=1)]
+
+
 def report(
-    study: optuna.Study, shipped: dict[str, Any] | None = None
+    study: optuna.Study,
+    shipped: dict[str, Any] | None = None,
+    baseline: tuple[list[int], list[float]] | None = None,
 ) -> tuple[list[dict[str, Any]], str, dict]:
     """The trial rows, the Markdown summary and the best trial's YAML entry.
 
     Args:
         study: a finished or partly run study (at least one complete trial).
         shipped: the shipped hyperparameters of the study's env, compared with the best.
+        baseline: the evaluations (steps, mean returns) of a run of the shipped hyperparameters
+            in the trials' protocol, compared with the trials' values.
 
     Returns:
         One row per trial, the summary, and ``{env_id: entry}``: the shipped entry with the best
@@ -160,6 +180,15 @@ def report(
     ]
     for key in TUNED:
         lines.append(f"| {key} | {_fmt(hyper.get(key, ''))} | {_fmt((shipped or {}).get(key, ''))} |")
+    if baseline is not None:
+        steps, returns = baseline
+        above = sum(t.value > returns[-1] for t in complete)
+        lines += [
+            "",
+            f"The shipped hyperparameters in the same protocol: {returns[-1]:.1f} at their last "
+            f"evaluation ({steps[-1]} steps; all: {', '.join(f'{r:.1f}' for r in returns)}); "
+            f"{above} of the {len(complete)} complete trials score above it.",
+        ]
     ranked = sorted(complete, key=lambda t: -t.value)[:10]
     lines += [
         "",
@@ -187,6 +216,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--storage", required=True, help="the study's SQLite file (or a storage URL)")
     parser.add_argument("--study-name", default=None, help="the study (default: the storage's only one)")
     parser.add_argument("--out", required=True, help="folder for trials.csv, summary.md and best.yml")
+    parser.add_argument(
+        "--shipped-run",
+        default=None,
+        help="a training run of the shipped hyperparameters in the trials' protocol, to compare with",
+    )
     args = parser.parse_args(argv)
     try:
         study = load(args.storage, args.study_name)
@@ -194,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
         from ghc_gym.training.config import default_conf_file
 
         shipped = yaml.load(Path(default_conf_file("ppo")).read_text(), Loader=yaml.SafeLoader).get(env_id)
-        rows, summary, entry = report(study, shipped)
+        baseline = baseline_evaluations(args.shipped_run) if args.shipped_run else None
+        rows, summary, entry = report(study, shipped, baseline)
     except ValueError as exc:
         parser.error(str(exc))
     out = Path(args.out)

@@ -273,10 +273,27 @@ def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_doe
     study.optimize(objective, n_trials=len(values), catch=(RuntimeError,))
     with pytest.raises(ValueError, match="no file"):
         report.load(tmp_path / "none.db")
-    assert report.main(["--storage", str(tmp_path / "study.db"), "--out", str(tmp_path / "out")]) == 0
+    import numpy as np
+
+    run = tmp_path / "shipped"
+    run.mkdir()
+    np.savez(run / "evaluations.npz", timesteps=[10000, 50000], results=[[-900.0, -800.0], [-400.0, -380.0]])
+    args = [
+        "--storage",
+        str(tmp_path / "study.db"),
+        "--out",
+        str(tmp_path / "out"),
+        "--shipped-run",
+        str(run),
+    ]
+    assert report.main(args) == 0
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "5 (3 complete, 1 pruned, 1 failed, 0 running)" in summary
     assert "## Best trial: 1, value -350.0" in summary
+    assert (
+        "same protocol: -390.0 at their last evaluation (50000 steps; all: -850.0, -390.0); 1 of the 3"
+        in summary
+    )
     best_rows = summary.split("## The ten best complete trials")[1].splitlines()[4:]
     ranked = [line.split("|")[1].strip() for line in best_rows if line.startswith("| ")]
     assert ranked == ["1", "3", "0"]  # the ten best complete trials, best first
