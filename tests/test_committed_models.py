@@ -31,6 +31,11 @@ MODELS = {
         )
         for n, index in ((4, 1), (5, 2))
     },
+    "sac/ghc_gym-KukaPrioritySwitch-v2_1": (
+        "KukaPrioritySwitch-v2/extra_sac",
+        "sb3:agents/logs/v2/sac/ghc_gym-KukaPrioritySwitch-v2_*",
+        0,
+    ),
     "sac/ghc_gym-KukaCrossing-v1_2": (
         "KukaCrossing-v1/extra_sac",
         "sb3:agents/logs/v2/sac/ghc_gym-KukaCrossing-v1_*",
