@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +77,11 @@ def load(storage: str | Path, study_name: str | None = None) -> optuna.Study:
     if study_name not in names:
         raise ValueError(f"--study-name {study_name!r}: {storage} holds {names}")
     return optuna.load_study(study_name=study_name, storage=url)
+
+
+def env_id_of(study: optuna.Study) -> str:
+    """The env id of a study named as ``tune_ppo.sh`` names it (``ghc_gym-KukaObstacle-v2``)."""
+    return study.study_name.replace("-", "/", 1)
 
 
 def best_hyperparams(trial: FrozenTrial) -> dict[str, Any]:
@@ -152,14 +158,12 @@ def report(
                 "last_evaluation": t.intermediate_values[_evaluations(t)] if t.intermediate_values else "",
                 "evaluations": _evaluations(t),
                 "seconds": round(_seconds(t), 1),
-                **{k: v for k, v in t.params.items()},
+                **t.params,
             }
         )
     best = study.best_trial
     hyper = best_hyperparams(best)
-    counts = {
-        s: sum(t.state.name.lower() == s for t in trials) for s in ("complete", "pruned", "fail", "running")
-    }
+    counts = Counter(t.state.name.lower() for t in trials)
     minutes = sum(s for s in (_seconds(t) for t in trials) if not math.isnan(s)) / 60
     attrs = study.user_attrs
     command = str(attrs.get("command", "(not recorded)")).replace(f"{ROOT}/", "")
@@ -204,7 +208,7 @@ def report(
             f"{a.get('batch_size', '')} | {p['n_epochs']} | {a.get('gamma', math.nan):.4f} | "
             f"{p['ent_coef']:.2g} | {p['net_arch']} | {p['activation_fn']} | {_seconds(t) / 60:.1f} |"
         )
-    entry = {study.study_name.replace("-", "/", 1): {**(shipped or {}), **hyper}}
+    entry = {env_id_of(study): {**(shipped or {}), **hyper}}
     return rows, "\n".join(lines) + "\n", entry
 
 
@@ -224,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         study = load(args.storage, args.study_name)
-        env_id = study.study_name.replace("-", "/", 1)
+        env_id = env_id_of(study)
         from ghc_gym.training.config import default_conf_file
 
         shipped = yaml.load(Path(default_conf_file("ppo")).read_text(), Loader=yaml.SafeLoader).get(env_id)

@@ -67,18 +67,16 @@ def switch_pairs(env: Any, policy: Any, seeds: Sequence[int]) -> dict[str, Any]:
         totals["jerk"] += info["jerk"]
         totals["steps"] += 1
         if info["switched"]:
-            totals["switch_steps"] += 1
             target = _name(layer, int(np.asarray(action).ravel()[0]))
             pair = (episode["current"], target)
             count[pair] += 1
+            episode["after"], episode["current"] = pair, target
+        else:  # the step after a switch still carries its motion
+            pair, episode["after"] = episode["after"], None
+        if pair is not None:
             jerk[pair] += info["jerk"]
             totals["switch_jerk"] += info["jerk"]
-            episode["after"], episode["current"] = pair, target
-        elif episode["after"] is not None:  # the step after a switch still carries its motion
             totals["switch_steps"] += 1
-            jerk[episode["after"]] += info["jerk"]
-            totals["switch_jerk"] += info["jerk"]
-            episode["after"] = None
 
     for seed in seeds:
         episode.update(current=initial, after=None)

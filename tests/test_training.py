@@ -606,10 +606,11 @@ def test_the_notices_name_missing_keys_other_envs_and_a_table_taken_from_a_run()
 
     table = RunSetup(ENV, {"jerk_weight": 0.01, "mass_mismatch": 0.3}, None)
     other = RunSetup(ENV, {"mass_mismatch": 0.1}, None)
+    force = RunSetup("ghc_gym/KukaForce-v2", {}, None)
     setups = {
         "sb3:a": SpecSetup(table, "run", (table,)),
         "sb3:b": SpecSetup(other, "run", (other,)),
-        "sb3:c": SpecSetup(RunSetup("ghc_gym/KukaForce-v2", {}, None), "run"),
+        "sb3:c": SpecSetup(force, "run", (force,)),
         "scripted": SpecSetup(table, ""),
     }
     lines = own_setup_notices(table, setups, kwargs_given=False)

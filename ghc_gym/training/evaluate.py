@@ -44,7 +44,7 @@ import numpy as np
 from ghc_gym.envs.conditions import Conditions
 from ghc_gym.machine import limit_threads
 from ghc_gym.training.config import parse_kwargs
-from ghc_gym.training.play_setups import override_setup, own_setup_notices, policy_setups
+from ghc_gym.training.play_setups import own_setup_notices, policy_setups
 from ghc_gym.training.policies import load_policies
 from ghc_gym.training.run_setup import RunSetup
 from ghc_gym.training.statistics import summarize
@@ -300,15 +300,13 @@ def evaluate(
         One row per spec (see the module docstring for the columns).
     """
     table, setups = policy_setups(specs, env_id, env_kwargs, max_episode_steps)
-    kwargs_given = env_kwargs is not None
-    overrides = (env_id, env_kwargs, max_episode_steps)
-    env_id = table.env_id
     if verbose:
         notices = own_setup_notices(
-            table, setups, kwargs_given=kwargs_given, steps_given=max_episode_steps is not None
+            table, setups, kwargs_given=env_kwargs is not None, steps_given=max_episode_steps is not None
         )
         for line in notices:
             print(line)
+    env_id = table.env_id
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -318,14 +316,15 @@ def evaluate(
     seeds = [seed + k for k in range(episodes)]
     for index, spec in enumerate(specs):
         slug = f"{index + 1:02d}_{_slug(spec)}"
-        setup, note, _ = setups[spec]
+        setup, note, runs = setups[spec]
         reference = make_env(setup.env_id, setup.env_kwargs, setup.max_episode_steps)
         policies = load_policies(spec, reference)
+        if runs and len(runs) != len(policies):
+            raise ValueError(f"{spec}: {len(policies)} runs now, {len(runs)} when the set-ups were read")
         per_policy = []
         runs_played = []
         for p_index, policy in enumerate(policies):
-            own = getattr(policy, "setup", None) if note != "" else None
-            play = override_setup(own, *overrides)[0] if own is not None else setup
+            play = runs[p_index] if runs else setup
             if conditions is not None:
                 kwargs = with_conditions(play.env_kwargs, conditions)
                 play = RunSetup(play.env_id, kwargs, play.max_episode_steps)

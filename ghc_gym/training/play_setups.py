@@ -55,23 +55,20 @@ def policy_setups(
     if env_id is None and first is None:
         raise ValueError("give --env: no policy is a training run whose env could be used")
     base_id = env_id if env_id is not None else first.env_id
-    if env_kwargs is not None:
-        base_kwargs = dict(env_kwargs)
-    else:
-        base_kwargs = dict(first.env_kwargs) if first is not None and first.env_id == base_id else {}
-    if max_episode_steps is not None:
-        base_steps = max_episode_steps
-    else:
-        base_steps = first.max_episode_steps if first is not None and first.env_id == base_id else None
-    table = RunSetup(base_id, base_kwargs, base_steps)
+    run = first if first is not None and first.env_id == base_id else RunSetup(base_id, {}, None)
+    table = RunSetup(
+        base_id,
+        dict(env_kwargs if env_kwargs is not None else run.env_kwargs),
+        max_episode_steps if max_episode_steps is not None else run.max_episode_steps,
+    )
     out: dict[str, SpecSetup] = {}
     for spec, runs in learned.items():
         if not runs:
             out[spec] = SpecSetup(table, "")
             continue
         played, changed = [], []
-        for run in runs:
-            setup, phrases = override_setup(run, env_id, env_kwargs, max_episode_steps)
+        for trained in runs:
+            setup, phrases = override_setup(trained, env_id, env_kwargs, max_episode_steps)
             played.append(setup)
             changed += [p for p in phrases if p not in changed]
         note = "overridden: " + "; ".join(changed) if changed else "run"
@@ -159,45 +156,42 @@ def own_setup_notices(
             "training runs play in them (give --env-kwargs or --max-episode-steps to choose)"
         )
     for spec, entry in setups.items():
-        runs = entry.runs or ((entry.setup,) if entry.note else ())
-        notes = [_run_notes(setup, table, table_kwargs, strip) for setup in runs]
-        if len(runs) > 1 and all(n == notes[0] for n in notes):  # a glob of runs alike: one line each
-            lines += [n.format(label=f"{spec} (each of its {len(runs)} runs)") for n in notes[0]]
+        notes = [_run_notes(run, table, table_kwargs, strip) for run in entry.runs]
+        if not notes:  # not a training run: it plays in the table's set-up
             continue
-        for k, run_notes in enumerate(notes):
-            label = spec if len(runs) == 1 else f"{spec} (run {k + 1} of {len(runs)})"
-            lines += [n.format(label=label) for n in run_notes]
+        if len(notes) > 1 and all(n == notes[0] for n in notes):  # a glob of runs alike: its lines once
+            notes, labels = notes[:1], [f"{spec} (each of its {len(entry.runs)} runs)"]
+        elif len(notes) > 1:
+            labels = [f"{spec} (run {k + 1} of {len(notes)})" for k in range(len(notes))]
+        else:
+            labels = [spec]
+        lines += [
+            f"note: {label}{text}" for label, texts in zip(labels, notes, strict=True) for text in texts
+        ]
     return lines
 
 
-def _run_notes(setup: RunSetup, table: RunSetup, table_kwargs: dict[str, Any], strip: Any) -> list[str]:
-    """The notes of one run against the table, with a ``{label}`` field for its name."""
-    if setup.env_id != table.env_id:
-        return ["note: {label}" + _braces(f" plays in {setup.env_id}, not the table's {table.env_id}")]
+def _run_notes(run: RunSetup, table: RunSetup, table_kwargs: dict[str, Any], strip: Any) -> list[str]:
+    """What one run's set-up differs in from the table's: each text follows the run's name."""
+    if run.env_id != table.env_id:
+        return [f" plays in {run.env_id}, not the table's {table.env_id}"]
     out = []
-    kwargs = strip(setup.env_kwargs)
+    kwargs = strip(run.env_kwargs)
     if kwargs != table_kwargs:
         extra = {key: v for key, v in kwargs.items() if table_kwargs.get(key, _MISSING) != v}
         missing = sorted(set(table_kwargs) - set(kwargs))
-        text = (
+        out.append(
             f" plays with its run's env kwargs {extra}"
             + (f" and without the table's {missing}" if missing else "")
             + f" (the table's: {table_kwargs}; its return includes any reward term they set; "
             "--env-kwargs sets a key)"
         )
-        out.append("note: {label}" + _braces(text))
-    if setup.max_episode_steps != table.max_episode_steps:
-        text = (
-            f" plays episodes of its run's limit ({_limit(setup.max_episode_steps)}; "
+    if run.max_episode_steps != table.max_episode_steps:
+        out.append(
+            f" plays episodes of its run's limit ({_limit(run.max_episode_steps)}; "
             f"the table's: {_limit(table.max_episode_steps)}; --max-episode-steps sets it)"
         )
-        out.append("note: {label}" + _braces(text))
     return out
-
-
-def _braces(text: str) -> str:
-    """``text`` safe inside a format string (its braces doubled)."""
-    return text.replace("{", "{{").replace("}", "}}")
 
 
 def _limit(steps: int | None) -> str:

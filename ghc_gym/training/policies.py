@@ -338,12 +338,7 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     if kind == "cmaes":
         from ghc_gym.training.cmaes import ProfilePolicy
 
-        policies = []
-        for p in _paths(arg, _is_profile):
-            policy = ProfilePolicy.load(p, env)
-            policy.setup = _profile_setup(p)  # the env of its run (None: a bare profile file)
-            policies.append(policy)
-        return policies
+        return [ProfilePolicy.load(p, env) for p in _paths(arg, _is_profile)]
     if kind == "rllib":
         try:
             from ghc_gym.training.rllib_policy import RLlibPolicy
