@@ -19,11 +19,19 @@ Example::
 import argparse
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ghc_gym.training.statistics import beats, probability_of_improvement, score_matrix, summarize, within
+from ghc_gym.training.statistics import (
+    Summary,
+    beats,
+    probability_of_improvement,
+    score_matrix,
+    summarize,
+    within,
+)
 
 
 def _fmt(x: float) -> str:
@@ -69,8 +77,38 @@ def _extra_rows(path: Path, table: dict) -> tuple[dict, dict]:
     return rows, returns
 
 
-def env_table(path: Path) -> str:
-    """The Markdown section of one env's evaluation (and of its ``extra_*`` evaluations)."""
+# What each learning set-up asks of a learned policy (the targets of the results table): where the
+# rule is a heuristic (a distance threshold) a learned policy should beat it; where the rule is
+# optimal by construction (it reads the phase the reward follows) it should come within 5 % of it;
+# on KukaForce-v2, whose best fixed order is hard to improve on, within 5 % of that order.
+HEURISTIC, OPTIMAL, NEAR_FIXED = "heuristic rule", "rule optimal by construction", "best fixed order to match"
+TARGETS: dict[str, str] = {
+    "ghc_gym/KukaObstacle-v2": HEURISTIC,
+    "ghc_gym/KukaCrossing-v1": HEURISTIC,
+    "ghc_gym/KukaPrioritySwitch-v2": OPTIMAL,
+    "ghc_gym/KukaPrioritySwitchRandom-v1": OPTIMAL,
+    "ghc_gym/KukaLemniscate-v2": OPTIMAL,
+    "ghc_gym/KukaForce-v2": NEAR_FIXED,
+}
+JERK_LIMIT = 1.5  # a learned policy that beats the rule may have at most this times the rule's jerk
+
+
+@dataclass
+class EnvRows:
+    """One env's evaluated rows: returns, summaries and the baselines the verdicts compare with."""
+
+    table: dict
+    rows: dict[str, dict]
+    scores: dict[str, np.ndarray]
+    summaries: dict[str, Summary]
+    learned: list[str]
+    best_fixed: str | None
+    rule: str | None
+    non_strict: str | None
+
+
+def env_rows(path: Path) -> EnvRows:
+    """The rows of one env's evaluation, its ``extra_*`` evaluations and its best non-strict priority."""
     table = json.loads(path.read_text())
     rows = {r["policy"]: r for r in table["results"]}
     returns = dict(table["episode_returns"])
@@ -86,10 +124,23 @@ def env_table(path: Path) -> str:
         returns[non_strict] = grid["episode_returns"][non_strict]
     scores = {spec: score_matrix(returns[spec]) for spec in rows}
     summaries = {spec: summarize(s) for spec, s in scores.items()}
-    learned = [s for s in rows if s.startswith(("sb3:", "cmaes:"))]
     fixed = [s for s in rows if s.startswith("fixed:")]
-    rule = next((s for s in rows if s.startswith("scripted")), None)
-    best_fixed = max(fixed, key=lambda s: summaries[s].iqm) if fixed else None
+    return EnvRows(
+        table=table,
+        rows=rows,
+        scores=scores,
+        summaries=summaries,
+        learned=[s for s in rows if s.startswith(("sb3:", "cmaes:"))],
+        best_fixed=max(fixed, key=lambda s: summaries[s].iqm) if fixed else None,
+        rule=next((s for s in rows if s.startswith("scripted")), None),
+        non_strict=non_strict,
+    )
+
+
+def env_table(path: Path) -> str:
+    """The Markdown section of one env's evaluation (and of its ``extra_*`` evaluations)."""
+    e = env_rows(path)
+    table, rows, summaries, scores = e.table, e.rows, e.summaries, e.scores
     lines = [
         f"## `{table['env_id']}`",
         "",
@@ -104,9 +155,9 @@ def env_table(path: Path) -> str:
         interval = f"[{_fmt(s.low)}, {_fmt(s.high)}]" if s.low is not None else ""
         mark = (
             " (best fixed)"
-            if spec == best_fixed
+            if spec == e.best_fixed
             else " (best constant non-strict)"
-            if spec == non_strict
+            if spec == e.non_strict
             else ""
         )
         lines.append(
@@ -114,10 +165,14 @@ def env_table(path: Path) -> str:
             f"{_fmt(r['jerk'])} | {_fmt(r.get('torque_variation', float('nan')))} | {r.get('setup', '')} |"
         )
     lines.append("")
-    for spec in learned:
+    for spec in e.learned:
         s = summaries[spec]
         verdicts = []
-        others = (("best fixed order", best_fixed), ("tuned rule", rule), ("best non-strict", non_strict))
+        others = (
+            ("best fixed order", e.best_fixed),
+            ("tuned rule", e.rule),
+            ("best non-strict", e.non_strict),
+        )
         for name, other in others:
             if other is None:
                 continue
@@ -131,10 +186,102 @@ def env_table(path: Path) -> str:
             verdicts.append(
                 f"{verdict} the {name} `{other}` (IQM {_fmt(o)}; {close}; P(improvement) {poi:.2f})"
             )
-        if rule is not None:
-            ratio = rows[spec]["jerk"] / rows[rule]["jerk"]
+        if e.rule is not None:
+            ratio = rows[spec]["jerk"] / rows[e.rule]["jerk"]
             verdicts.append(f"jerk {ratio:.2f}x the rule's")
         lines.append(f"- `{spec}`: " + "; ".join(verdicts) + ".")
+    return "\n".join(lines) + "\n"
+
+
+def _beats_cell(s: Summary, other: float) -> tuple[str, bool]:
+    """Whether ``s`` beats ``other`` (an IQM), as a table cell and a flag; one seed cannot."""
+    gap = f"{(s.iqm - other) / abs(other):+.0%}"
+    if s.low is None:
+        return f"no interval ({gap})", False
+    return (f"beats ({gap})", True) if beats(s, other) else (f"does not beat ({gap})", False)
+
+
+def _within_cell(s: Summary, other: float) -> tuple[str, bool]:
+    """Whether ``s`` is within 5 % of ``other`` (an IQM), as a table cell and a flag."""
+    gap = f"{(s.iqm - other) / abs(other):+.0%}"
+    return (f"within 5 % ({gap})", True) if within(s.iqm, other) else (f"not within 5 % ({gap})", False)
+
+
+# Per kind of set-up, the test against the best fixed order, the rule and the best non-strict
+# priority (None: not a target there).
+_TESTS = {
+    HEURISTIC: (_beats_cell, _beats_cell, _beats_cell),
+    OPTIMAL: (_beats_cell, _within_cell, _beats_cell),
+    NEAR_FIXED: (_within_cell, None, None),
+}
+
+
+def target_rows(path: Path) -> list[str]:
+    """The targets table's rows of one env: per learned policy, each target and whether it is met.
+
+    The targets (``TARGETS``): against the best fixed order "beats" (within 5 % on KukaForce-v2);
+    against the rule "beats" where it is a heuristic, "within 5 %" where it is optimal by
+    construction (KukaForce-v2: not a target); against the best constant non-strict priority
+    "beats" (not a target on KukaForce-v2); joint jerk at most ``JERK_LIMIT`` times the rule's
+    wherever the policy beats the rule. An env without a target entry has no rows.
+    """
+    e = env_rows(path)
+    kind = TARGETS.get(e.table["env_id"])
+    if kind is None:
+        return []
+    lines = []
+    for spec in e.learned:
+        s = e.summaries[spec]
+        cells, met = [], []
+        fixed_test, rule_test, non_strict_test = _TESTS[kind]
+        for name, other, test in (
+            ("best fixed order", e.best_fixed, fixed_test),
+            ("rule", e.rule, rule_test),
+            ("best non-strict", e.non_strict, non_strict_test),
+        ):
+            if test is None:
+                cells.append("not a target")
+            elif other is None:
+                cells.append(f"no {name} evaluated")
+                met.append(False)
+            else:
+                cell, ok = test(s, e.summaries[other].iqm)
+                cells.append(cell)
+                met.append(ok)
+        if e.rule is None:
+            cells.append("no rule evaluated")
+            met.append(False)
+        else:
+            ratio = e.rows[spec]["jerk"] / e.rows[e.rule]["jerk"]
+            if s.low is not None and beats(s, e.summaries[e.rule].iqm):
+                ok = ratio <= JERK_LIMIT
+                cells.append(f"{ratio:.2f}x ({'met' if ok else 'not met'})")
+                met.append(ok)
+            else:
+                cells.append(f"{ratio:.2f}x (not a target: does not beat the rule)")
+        verdict = "yes" if all(met) else "no"
+        head = f"| `{e.table['env_id']}` | `{spec}` | {s.seeds} | "
+        lines.append(head + " | ".join(cells) + f" | {verdict} |")
+    return lines
+
+
+def targets_table(paths: list[Path]) -> str:
+    """The Markdown section that says, per env and learned policy, which targets are met."""
+    lines = [
+        "## Targets",
+        "",
+        "Per learned policy (IQM against the baselines' IQM, gap in parentheses): the best fixed",
+        "order beaten (KukaForce-v2: within 5 % of it); the rule beaten where it is a heuristic",
+        "(KukaObstacle-v2, KukaCrossing-v1), within 5 % where it is optimal by construction (the switch",
+        "and lemniscate envs); the best constant non-strict priority beaten; joint jerk at most",
+        f"{JERK_LIMIT}x the rule's wherever the rule is beaten. A one-seed row has no interval, so it beats",
+        "nothing.",
+        "",
+        "| env | policy | seeds | best fixed order | rule | best non-strict | jerk / rule's | all met |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for path in paths:
+        lines.extend(target_rows(path))
     return "\n".join(lines) + "\n"
 
 
@@ -145,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=None, help="Markdown file (default: RESULTS/tables.md)")
     args = parser.parse_args(argv)
     root = Path(args.results)
-    sections = [env_table(p) for p in sorted(root.glob("*/results.json")) if p.parent.name != "rules"]
+    paths = [p for p in sorted(root.glob("*/results.json")) if p.parent.name != "rules"]
+    sections = [targets_table(paths)] + [env_table(p) for p in paths]
     text = "# Results of the learning set-ups (generated by agents/results_table.py)\n\n" + "\n".join(
         sections
     )

@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import ghc_gym  # noqa: F401
@@ -316,3 +317,79 @@ def test_the_optuna_report_ranks_the_trials_and_converts_the_best_as_the_zoo_doe
         report.report(empty)
     with pytest.raises(ValueError, match="name one with --study-name"):
         report.load(tmp_path / "study.db")
+
+
+def _evaluation(folder: Path, env_id: str, rows: dict[str, tuple[list[list[float]], float]]) -> None:
+    """An evaluation of ``env_id`` in ``folder``: per policy its returns (seeds x episodes) and jerk."""
+    folder.mkdir(parents=True)
+    results = [
+        {"policy": spec, "return": float(np.mean(returns)), "jerk": jerk, "setup": ""}
+        for spec, (returns, jerk) in rows.items()
+    ]
+    table = {
+        "env_id": env_id,
+        "env_kwargs": {},
+        "seeds": list(range(1000, 1010)),
+        "results": results,
+        "episode_returns": {spec: returns for spec, (returns, _) in rows.items()},
+    }
+    (folder / "results.json").write_text(json.dumps(table))
+
+
+def test_the_targets_table_says_which_target_each_learned_policy_meets(tmp_path):
+    table = _load("results_table")
+    rng = np.random.default_rng(0)
+
+    def episodes(level: float, seeds: int = 1) -> list[list[float]]:
+        return (level + 0.1 * rng.standard_normal((seeds, 10))).tolist()
+
+    # a heuristic rule (obstacle): beating it is the target, and then the jerk limit applies
+    _evaluation(
+        tmp_path / "KukaObstacle-v2",
+        "ghc_gym/KukaObstacle-v2",
+        {
+            "fixed:1>2>3": (episodes(-100), 5.0),
+            "scripted:near=0.2": (episodes(-50), 10.0),
+            "sb3:smooth": (episodes(-40, 2), 14.0),  # beats the rule at 1.4x its jerk
+            "sb3:chatters": (episodes(-40, 2), 20.0),  # beats it at 2x
+            "sb3:one_seed": (episodes(-40), 10.0),  # no interval: beats nothing
+        },
+    )
+    # a rule optimal by construction (switch): within 5 % of it is the target
+    _evaluation(
+        tmp_path / "KukaPrioritySwitch-v2",
+        "ghc_gym/KukaPrioritySwitch-v2",
+        {
+            "fixed:1>2>3": (episodes(-100), 5.0),
+            "scripted": (episodes(-50), 10.0),
+            "sb3:close": (episodes(-51, 2), 30.0),  # 2 % below the rule; its jerk is no target
+            "sb3:far": (episodes(-60, 2), 10.0),  # 20 % below
+        },
+    )
+    for name in ("KukaObstacle-v2", "KukaPrioritySwitch-v2"):
+        env_id = f"ghc_gym/{name}"
+        _evaluation(tmp_path / "grid" / name / "held_out", env_id, {"alpha:0,0,0": (episodes(-90), 5.0)})
+    rows = {}
+    for name in ("KukaObstacle-v2", "KukaPrioritySwitch-v2"):
+        for line in table.target_rows(tmp_path / name / "results.json"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            rows[cells[1].strip("`")] = cells
+    verdicts = {spec: cells[-1] for spec, cells in rows.items()}
+    assert verdicts == {
+        "sb3:smooth": "yes",
+        "sb3:chatters": "no",
+        "sb3:one_seed": "no",
+        "sb3:close": "yes",
+        "sb3:far": "no",
+    }
+    assert rows["sb3:smooth"][3:7] == ["beats (+60%)", "beats (+20%)", "beats (+56%)", "1.40x (met)"]
+    assert rows["sb3:chatters"][6] == "2.00x (not met)"
+    assert rows["sb3:one_seed"][3].startswith("no interval")
+    assert rows["sb3:close"][4] == "within 5 % (-2%)"
+    assert rows["sb3:close"][6].startswith("3.00x (not a target")
+    assert rows["sb3:far"][4] == "not within 5 % (-20%)"
+    # the whole file: the targets first, then one section per env
+    out = tmp_path / "tables.md"
+    assert table.main(["--results", str(tmp_path), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text.index("## Targets") < text.index("## `ghc_gym/KukaObstacle-v2`")
