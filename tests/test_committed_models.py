@@ -36,6 +36,11 @@ MODELS = {
         "sb3:agents/logs/v2/sac/ghc_gym-KukaPrioritySwitch-v2_*",
         0,
     ),
+    "sac/ghc_gym-KukaForce-v2_1": (
+        "KukaForce-v2/extra_sac",
+        "sb3:agents/logs/v2/sac/ghc_gym-KukaForce-v2_*",
+        0,
+    ),
     "sac/ghc_gym-KukaCrossing-v1_2": (
         "KukaCrossing-v1/extra_sac",
         "sb3:agents/logs/v2/sac/ghc_gym-KukaCrossing-v1_*",

@@ -227,9 +227,9 @@ def test_the_shipped_sweep_file_lists_the_results_tables_runs(monkeypatch: pytes
     for trial in sweep.trials:
         gym.spec(trial.env_id)  # registered
         counts[trial.algo] = counts.get(trial.algo, 0) + 1
-    # PPO 5 seeds on the six learning set-ups, SAC 3 on obstacle, crossing and force, CMA-ES one
-    # each, its fitness on selection seeds as the committed runs'
-    assert counts == {"ppo": 30, "sac": 9, "cmaes": 6}
+    # PPO 5 seeds on the six learning set-ups, SAC 3 on obstacle and crossing, CMA-ES one each,
+    # its fitness on selection seeds as the committed runs'
+    assert counts == {"ppo": 30, "sac": 6, "cmaes": 6}
     assert {t.seed for t in sweep.trials if t.algo == "cmaes"} == {500}
     assert sweep.collect == root / "agents" / "logs" / "v2"
 

@@ -19,7 +19,7 @@ runs:
       - ghc_gym/KukaForce-v2
     seeds: [0, 1, 2, 3, 4]
   - algo: sac
-    env: [ghc_gym/KukaObstacle-v2, ghc_gym/KukaCrossing-v1, ghc_gym/KukaForce-v2]
+    env: [ghc_gym/KukaObstacle-v2, ghc_gym/KukaCrossing-v1]
     seeds: [0, 1, 2]
   - algo: cmaes
     env:
