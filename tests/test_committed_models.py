@@ -1,4 +1,4 @@
-"""The committed models of the learning set-ups reproduce their rows of the committed tables."""
+"""The committed models and CMA-ES profiles of the learning set-ups reproduce their rows of the tables."""
 
 import json
 from pathlib import Path
@@ -11,8 +11,18 @@ pytest.importorskip("stable_baselines3")
 from ghc_gym.training.evaluate import evaluate  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parents[1] / "agents" / "results" / "v2"
-#: committed model -> (its table, the glob of its row, its training seed's index in that row)
+#: committed model -> (its table, the glob of its row, its training seed's index in that row);
+#: ``cmaes/...`` entries are CMA-ES priority profiles
 MODELS = {
+    **{
+        f"cmaes/{env}_500": (table, f"cmaes:agents/logs/v2/cmaes/{env}_*", 0)
+        for env, table in (
+            ("KukaObstacle-v2", "KukaObstacle-v2/extra_cmaes"),
+            ("KukaForce-v2", "KukaForce-v2/extra_cmaes"),
+            ("KukaCrossing-v1", "KukaCrossing-v1"),
+            ("KukaPrioritySwitch-v2", "KukaPrioritySwitch-v2/extra_cmaes"),
+        )
+    },
     "ppo/ghc_gym-KukaObstacle-v2_3": (
         "KukaObstacle-v2",
         "sb3:agents/logs/v2/ppo/ghc_gym-KukaObstacle-v2_*",
@@ -81,6 +91,8 @@ def test_a_committed_model_replays_its_first_held_out_episode(run, tmp_path):
     table, spec, index = MODELS[run]
     committed = json.loads((RESULTS / table / "results.json").read_text())
     expected = committed["episode_returns"][spec][index][0]  # seed 1000
-    (row,) = evaluate([f"sb3:{RESULTS / 'runs' / run}"], episodes=1, seed=1000, figures=False, verbose=False)
+    kind = "cmaes" if run.startswith("cmaes/") else "sb3"
+    policy = f"{kind}:{RESULTS / 'runs' / run}"
+    (row,) = evaluate([policy], episodes=1, seed=1000, figures=False, verbose=False)
     assert row["setup"] == "run" and row["episodes"] == 1
     np.testing.assert_allclose(row["return"], expected, rtol=1e-9)
