@@ -21,6 +21,7 @@ MODELS = {
             ("KukaForce-v2", "KukaForce-v2/extra_cmaes"),
             ("KukaCrossing-v1", "KukaCrossing-v1"),
             ("KukaPrioritySwitch-v2", "KukaPrioritySwitch-v2/extra_cmaes"),
+            ("KukaPrioritySwitchRandom-v1", "KukaPrioritySwitchRandom-v1"),
         )
     },
     "ppo/ghc_gym-KukaObstacle-v2_3": (
@@ -71,6 +72,7 @@ MODELS = {
             ("KukaCrossing-v1", (2, 3, 4, 5)),
             ("KukaLemniscate-v2", (2, 3, 4, 5)),
             ("KukaForce-v2", (2, 3, 4, 5)),
+            ("KukaPrioritySwitchRandom-v1", (2, 3, 4, 5)),
         )
         for n in runs
     },
