@@ -22,6 +22,7 @@ MODELS = {
             ("KukaCrossing-v1", "KukaCrossing-v1"),
             ("KukaPrioritySwitch-v2", "KukaPrioritySwitch-v2/extra_cmaes"),
             ("KukaPrioritySwitchRandom-v1", "KukaPrioritySwitchRandom-v1"),
+            ("KukaLemniscate-v2", "KukaLemniscate-v2/extra_cmaes"),
         )
     },
     "ppo/ghc_gym-KukaObstacle-v2_3": (
