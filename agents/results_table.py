@@ -8,7 +8,8 @@ policy with its IQM and 95 % stratified-bootstrap interval, mean return, joint j
 variation per episode (over every control tick), then the verdicts of the statistics protocol
 (``ghc_gym.training.statistics``): does each learned policy beat the best fixed order, the tuned
 rule and the best non-strict priority, is it within 5 % of them, the probability of improvement
-over each (paired per episode), and its jerk against the rule's.
+over each (paired per episode), and its jerk against the rule's. The file opens with the
+targets (``TARGETS``): per learned policy, which of the set-up's targets it meets.
 Writes ``agents/results/v2/tables.md`` and prints it.
 
 Example::
