@@ -371,7 +371,7 @@ def test_the_targets_table_says_which_target_each_learned_policy_meets(tmp_path)
         _evaluation(tmp_path / "grid" / name / "held_out", env_id, {"alpha:0,0,0": (episodes(-90), 5.0)})
     rows = {}
     for name in ("KukaObstacle-v2", "KukaPrioritySwitch-v2"):
-        for line in table.target_rows(tmp_path / name / "results.json"):
+        for line in table.target_rows(table.env_rows(tmp_path / name / "results.json")):
             cells = [c.strip() for c in line.strip("|").split("|")]
             rows[cells[1].strip("`")] = cells
     verdicts = {spec: cells[-1] for spec, cells in rows.items()}
