@@ -461,6 +461,119 @@ def test_ghc_gym_train_and_the_zoo_run_the_same_set_up(tmp_path):
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)  # the same training
 
 
+def test_a_resumed_run_trains_on_as_the_zoos_resume_does(tmp_path):
+    """``ghc-gym train --trained-agent`` runs the zoo's resume: the same model, statistics carried on."""
+    pytest.importorskip("rl_zoo3")
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from ghc_gym.training.zoo import load_zoo_yaml
+
+    env_id, name = "ghc_gym/KukaObstacle-v2", "ghc_gym-KukaObstacle-v2"
+    small = ["--hyperparams", "n_steps=64", "batch_size=64", "n_epochs=1"]
+    ours = [sys.executable, "-m", "ghc_gym.cli", "train", "--algo", "ppo", "--eval-freq", "0"]
+    ours += ["--no-progress", "-v", "0", "--n-envs", "1"]
+    base = [*ours, "--env", env_id, "--total-timesteps", "128", "--max-episode-steps", "40", "--seed", "3"]
+
+    def run(cmd):
+        subprocess.run(cmd, check=True, cwd=tmp_path, env=ENV_ENV, capture_output=True, timeout=300)
+
+    run([*base, "--log-folder", str(tmp_path / "first"), *small])
+    (first,) = (tmp_path / "first" / "ppo").iterdir()
+    # ours: env, seed, env kwargs and episode length come from the run
+    resume = [
+        "--trained-agent",
+        str(first),
+        "--total-timesteps",
+        "64",
+        "--log-folder",
+        str(tmp_path / "ours"),
+    ]
+    run([*ours, *resume, *small])
+    zoo = [
+        sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", env_id, "--gym-packages", "ghc_gym",
+        "--conf-file", str(default_conf_file("ppo")), "-n", "64", "-f", str(tmp_path / "zoo"), "--seed", "3",
+        "--env-kwargs", "max_episode_steps:40", "--num-threads", "1", "--eval-freq", "-1",
+        "--trained-agent", str(first / f"{name}.zip"),
+        "--hyperparams", "n_steps:64", "batch_size:64", "n_epochs:1", "n_envs:1",
+    ]  # fmt: skip
+    run(zoo)
+    (resumed,) = (tmp_path / "ours" / "ppo").iterdir()
+    (zoo_resumed,) = (tmp_path / "zoo" / "ppo").iterdir()
+    args = load_zoo_yaml(resumed / name / "args.yml")
+    assert args["trained_agent"] == str(first / f"{name}.zip") and args["seed"] == 3
+    assert args["env_kwargs"] == {"max_episode_steps": 40} and args["n_timesteps"] == 64
+    a, b, c = (
+        PPO.load(r / f"{name}.zip", device="cpu").policy.state_dict() for r in (resumed, zoo_resumed, first)
+    )
+    assert all(torch.equal(a[k], b[k]) for k in a)  # the zoo's resume, step for step
+    assert not all(torch.equal(a[k], c[k]) for k in a)  # and it did train on
+    stats = [pickle.loads((r / name / "vecnormalize.pkl").read_bytes()) for r in (first, resumed)]
+    counts = [s.obs_rms.count for s in stats]
+    assert counts[1] > counts[0] > 128  # the first run's statistics, carried on by 64 more steps
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--algo", "sac"], "is a ppo run, not sac"),
+        (["--algo", "cmaes"], "resumes zoo runs of ppo, sac, td3, dqn, not cmaes"),
+        (["--env", "ghc_gym/KukaObstacle-v2"], "names ghc_gym/KukaCrossing-v1 runs, not --env"),
+        (["--env-kwargs", "{}"], "--env-kwargs: a run trained on from --trained-agent keeps its own set-up"),
+        (["--max-episode-steps", "50"], "--max-episode-steps: a run trained on"),
+        (["--seed", "1", "2"], "--seed gives 2 seeds for 1 --trained-agent runs"),
+        (["--hyperparams", "n_epochs=5"], r"other hyperparameters .*n_epochs: 10 -> 5"),
+        (["--backend", "rllib"], "resumes zoo runs \\(the sb3 backend\\)"),
+    ],
+)
+def test_a_resumed_run_keeps_its_set_up_or_says_why_not(args, message):
+    from ghc_gym.training.train import add_train_arguments, run
+
+    crossing = str(ROOT / "agents/results/v2/runs/ppo/ghc_gym-KukaCrossing-v1_1")
+    parser = add_train_arguments(argparse.ArgumentParser())
+    argv = ["--trained-agent", crossing, *args]
+    if "--algo" not in args:
+        argv += ["--algo", "ppo"]
+    with pytest.raises(SystemExit, match=message):
+        run(parser.parse_args(argv))
+
+
+def test_resuming_runs_of_two_envs_or_a_run_without_model_is_refused(tmp_path):
+    from ghc_gym.training.train import add_train_arguments, run
+
+    runs = ROOT / "agents/results/v2/runs/ppo"
+    parser = add_train_arguments(argparse.ArgumentParser())
+    two = [str(runs / "ghc_gym-KukaCrossing-v1_1"), str(runs / "ghc_gym-KukaForce-v2_1")]
+    with pytest.raises(SystemExit, match="runs of several envs"):
+        run(parser.parse_args(["--algo", "ppo", "--trained-agent", *two]))
+    with pytest.raises(SystemExit, match="no training run at"):
+        run(parser.parse_args(["--algo", "ppo", "--trained-agent", str(tmp_path)]))
+
+
+def test_hyperparameter_differences_ignore_what_training_adds():
+    from ghc_gym.training.resume import hyperparameter_differences
+
+    saved = {
+        "gamma": 0.95,
+        "normalize": {"gamma": 0.95, "norm_obs": True},
+        "policy_kwargs": {"net_arch": [8], "use_sde": False},
+        "n_timesteps": 1e6,
+        "n_epochs": 10,
+        "env_kwargs": {"action": "priorities"},
+    }
+    current = {"gamma": 0.95, "normalize": {"norm_obs": True}, "policy_kwargs": {"net_arch": [8]}}
+    current |= {"n_timesteps": 3e5, "n_epochs": 10.0}
+    assert hyperparameter_differences(saved, current) == []
+    assert hyperparameter_differences(saved, {**current, "gamma": 0.99}) == ["gamma: 0.95 -> 0.99"]
+    other = {**current, "policy_kwargs": {"net_arch": [8], "use_sde": True}}
+    assert hyperparameter_differences(saved, other) == [
+        "policy_kwargs: {'net_arch': [8], 'use_sde': False} -> {'net_arch': [8], 'use_sde': True}"
+    ]
+    assert hyperparameter_differences(saved, {**current, "ent_coef": 0.01}) == ["ent_coef: None -> 0.01"]
+
+
 def test_episode_series_mark_the_reward_phases(tmp_path):
     """Recorded episodes carry the reward phase, and the figure marks each phase's changes."""
     from ghc_gym.training.evaluate import plot_episode, run_episode

@@ -4,7 +4,8 @@ The SB3 algorithms run the zoo's own training (:mod:`ghc_gym.training.zoo`): the
 zoo's layout, ``<log-folder>/<algo>/<EnvName>_<N>/`` (``<EnvName>.zip``, ``best_model.zip``,
 ``evaluations.npz``, ``<EnvName>/config.yml``, ``args.yml``, ``vecnormalize.pkl``), plus
 ``timing.json`` (sampling and update time). ``--seed`` takes several seeds and trains one run
-per seed. CMA-ES runs go under ``<log-folder>/cmaes/<EnvName>_<seed>/`` and hold
+per seed. ``--trained-agent`` trains finished zoo runs on (:mod:`ghc_gym.training.resume`).
+CMA-ES runs go under ``<log-folder>/cmaes/<EnvName>_<seed>/`` and hold
 ``best_profile.json``, ``cmaes_state.pkl`` (resumable), ``config.yml`` and ``evaluations.npz``.
 The hyperparameter files ship in the package (``ghc_gym/hyperparams/<algo>.yml``);
 ``--conf-file`` names another.
@@ -27,9 +28,13 @@ from ghc_gym.training.config import (
     parse_kwargs,
     parse_overrides,
 )
-from ghc_gym.training.zoo import ZOO_ALGOS, train_with_zoo
+from ghc_gym.training.resume import hyperparameter_differences, resumable_run
+from ghc_gym.training.zoo import ZOO_ALGOS, RunInfo, train_with_zoo
 
 __all__ = ["add_train_arguments", "algo_class", "main", "read_run_config", "train"]
+
+#: The env trained on when neither ``--env`` nor ``--trained-agent`` names one.
+DEFAULT_ENV = "ghc_gym/KukaObstacle-v1"
 
 
 def algo_class(algo: str) -> Any:
@@ -68,16 +73,27 @@ def read_run_config(run_dir: str | Path) -> dict[str, Any]:
 def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``ghc-gym train`` to ``parser``."""
     parser.add_argument("--algo", choices=ALGOS, required=True, help="learning algorithm")
-    parser.add_argument("--env", default="ghc_gym/KukaObstacle-v1", help="env id (default: %(default)s)")
+    parser.add_argument(
+        "--env",
+        default=None,
+        help=f"env id (default: the --trained-agent runs' env, else {DEFAULT_ENV})",
+    )
     parser.add_argument(
         "--env-kwargs", default=None, help="env keyword arguments: a YAML/JSON mapping or a file holding one"
     )
     parser.add_argument(
-        "--seed", type=int, nargs="+", default=[0], help="random seeds, one run each (default: 0)"
+        "--seed",
+        type=int,
+        nargs="+",
+        default=None,
+        help="random seeds, one run each (default: the --trained-agent runs' seeds, else 0)",
     )
     parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (SubprocVecEnv when > 1)")
     parser.add_argument(
-        "--total-timesteps", type=int, default=None, help="env steps (default: the conf file's)"
+        "--total-timesteps",
+        type=int,
+        default=None,
+        help="env steps (default: the conf file's); with --trained-agent, env steps more",
     )
     parser.add_argument(
         "--max-episode-steps", type=int, default=None, help="shorter episodes (default: registered)"
@@ -99,6 +115,14 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     )
     parser.add_argument(
         "--checkpoint-freq", type=int, default=0, help="env steps between checkpoints (0: none)"
+    )
+    parser.add_argument(
+        "--trained-agent",
+        nargs="+",
+        default=None,
+        metavar="RUN",
+        help="train on from these zoo runs (folders or their .zip; one per seed), in their own "
+        "set-up; SB3 algorithms only",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
@@ -123,14 +147,31 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
 RLLIB_OPTIONS = ("address", "num_env_runners", "num_envs_per_env_runner")
 
 
-def _resolve(args: argparse.Namespace, seed: int) -> dict[str, Any]:
-    """The configuration of one run (one seed) from the command line and the conf file."""
+def _resolve(args: argparse.Namespace, seed: int, resumed: RunInfo | None = None) -> dict[str, Any]:
+    """The configuration of one run (one seed) from the command line and the conf file.
+
+    Args:
+        args: the parsed command line (``env`` and ``seed`` already resolved).
+        seed: the run's seed.
+        resumed: the run trained on from (``--trained-agent``), whose set-up the run keeps.
+    """
     conf_file = Path(args.conf_file) if args.conf_file else default_conf_file(args.algo)
     hyper = load_hyperparams(conf_file, args.env)
     overrides = parse_overrides(args.hyperparams)
     hyper.update(overrides)
+    if resumed is not None:
+        n_envs = {} if args.n_envs is None else {"n_envs": int(args.n_envs)}
+        differences = hyperparameter_differences(resumed.hyperparams, {**hyper, **n_envs})
+        if differences:
+            raise ValueError(
+                f"--trained-agent {resumed.run_dir} was trained with other hyperparameters than "
+                f"{conf_file}'s entry for {args.env} ({'; '.join(differences)}): pass the run's "
+                "with --conf-file or --hyperparams"
+            )
     env_kwargs = dict(hyper.pop("env_kwargs", None) or {})
     env_kwargs.update(parse_kwargs(args.env_kwargs))
+    if resumed is not None:
+        env_kwargs = dict(resumed.env_kwargs)
     n_envs = int(args.n_envs if args.n_envs is not None else hyper.pop("n_envs", 1))
     hyper.pop("n_envs", None)
     total = args.total_timesteps
@@ -147,7 +188,8 @@ def _resolve(args: argparse.Namespace, seed: int) -> dict[str, Any]:
         "n_envs": n_envs,
         "n_envs_override": args.n_envs,
         "total_timesteps": total,
-        "max_episode_steps": args.max_episode_steps,
+        "max_episode_steps": resumed.max_episode_steps if resumed is not None else args.max_episode_steps,
+        "trained_agent": str(resumed.model_path) if resumed is not None else None,
         "eval_freq": int(args.eval_freq),
         "eval_episodes": int(args.eval_episodes),
         "checkpoint_freq": int(args.checkpoint_freq),
@@ -243,15 +285,56 @@ def _run_rllib(args: argparse.Namespace) -> int:
     return 0
 
 
+def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
+    """The runs of ``--trained-agent``, one per seed (None each without it); sets ``env`` and ``seed``.
+
+    Raises:
+        ValueError: a run is not resumable by ``--algo``, its env is not ``--env``, the runs are of
+            several envs, their number is not the seeds', or an option would change their set-up.
+    """
+    paths = getattr(args, "trained_agent", None)
+    if not paths:
+        args.env = args.env or DEFAULT_ENV
+        args.seed = args.seed if args.seed is not None else [0]
+        return [None] * len(args.seed)
+    if args.algo not in ZOO_ALGOS:
+        raise ValueError(f"--trained-agent resumes zoo runs of {', '.join(ZOO_ALGOS)}, not {args.algo}")
+    setup = (("--env-kwargs", args.env_kwargs), ("--max-episode-steps", args.max_episode_steps))
+    given = [option for option, value in setup if value is not None]
+    if given:
+        raise ValueError(f"{' and '.join(given)}: a run trained on from --trained-agent keeps its own set-up")
+    runs = [resumable_run(path, args.algo) for path in paths]
+    envs = sorted({info.env_id for info in runs})
+    if len(envs) > 1:
+        raise ValueError(
+            f"--trained-agent names runs of several envs ({', '.join(envs)}); resume one env at a time"
+        )
+    if args.env is not None and args.env != envs[0]:
+        raise ValueError(f"--trained-agent names {envs[0]} runs, not --env {args.env}")
+    args.env = envs[0]
+    if args.seed is None:
+        args.seed = [int(info.seed) if info.seed is not None else 0 for info in runs]
+    elif len(args.seed) != len(runs):
+        raise ValueError(
+            f"--seed gives {len(args.seed)} seeds for {len(runs)} --trained-agent runs; give one each"
+        )
+    return list(runs)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``ghc-gym train`` from parsed arguments."""
     if getattr(args, "backend", "sb3") == "rllib":
+        if getattr(args, "trained_agent", None):
+            raise SystemExit("ghc-gym train: --trained-agent resumes zoo runs (the sb3 backend)")
+        args.env = args.env or DEFAULT_ENV
+        args.seed = args.seed if args.seed is not None else [0]
         return _run_rllib(args)
     given = [f"--{n.replace('_', '-')}" for n in RLLIB_OPTIONS if getattr(args, n, None) is not None]
     if given:
         raise SystemExit(f"ghc-gym train: {given} are options of --backend rllib")
     try:
-        configs = [_resolve(args, seed) for seed in args.seed]
+        resumed = _resumed_runs(args)
+        configs = [_resolve(args, seed, info) for seed, info in zip(args.seed, resumed, strict=True)]
     except (ValueError, KeyError, FileNotFoundError) as exc:
         raise SystemExit(f"ghc-gym train: {exc}") from exc
     for config in configs:

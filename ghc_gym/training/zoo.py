@@ -62,7 +62,7 @@ def zoo_arguments(config: dict[str, Any], log_folder: str | Path) -> list[str]:
 
     Args:
         config: from ``ghc_gym.training.train`` (``algo``, ``env_id``, ``seed``, ``conf_file``,
-            ``total_timesteps``, ``env_kwargs``, ``overrides``, ``n_envs``, ...).
+            ``total_timesteps``, ``env_kwargs``, ``overrides``, ``n_envs``, ``trained_agent``, ...).
         log_folder: the zoo's ``-f``.
     """
     argv = [
@@ -93,6 +93,8 @@ def zoo_arguments(config: dict[str, Any], log_folder: str | Path) -> list[str]:
     ]
     if config.get("total_timesteps"):
         argv += ["-n", str(config["total_timesteps"])]
+    if config.get("trained_agent"):
+        argv += ["--trained-agent", str(config["trained_agent"])]
     if config.get("checkpoint_freq", 0) > 0:
         argv += ["--save-freq", str(config["checkpoint_freq"])]
     env_kwargs = dict(config.get("env_kwargs") or {})
@@ -362,6 +364,7 @@ def read_run(path: str | Path) -> RunInfo:
         )
     if info.model_path is None or not info.model_path.is_file():
         raise FileNotFoundError(
-            f"the run at {run_dir} has no saved model (training still running, or it failed)"
+            f"the run at {run_dir} has no saved model (training still running, it failed, or only "
+            "its statistics were kept)"
         )
     return info
