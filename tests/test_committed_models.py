@@ -77,6 +77,14 @@ MODELS = {
         )
         for n in runs
     },
+    **{  # the switch env's five seeds trained on from 300k to 600k env steps
+        f"ppo_600k/ghc_gym-KukaPrioritySwitch-v2_{n}": (
+            "KukaPrioritySwitch-v2/extra_ppo_600k",
+            "sb3:agents/results/v2/runs/ppo_600k/ghc_gym-KukaPrioritySwitch-v2_*",
+            n - 1,
+        )
+        for n in (1, 2, 3, 4, 5)
+    },
     **{
         f"ppo/ghc_gym-{env}_1": (env, f"sb3:agents/logs/v2/ppo/ghc_gym-{env}_*", 0)
         for env in (
