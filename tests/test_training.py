@@ -524,7 +524,13 @@ def test_a_resumed_run_trains_on_as_the_zoos_resume_does(tmp_path):
         (["--env-kwargs", "{}"], "--env-kwargs: a run trained on from --trained-agent keeps its own set-up"),
         (["--max-episode-steps", "50"], "--max-episode-steps: a run trained on"),
         (["--seed", "1", "2"], "--seed gives 2 seeds for 1 --trained-agent runs"),
-        (["--hyperparams", "n_epochs=5"], r"other hyperparameters .*n_epochs: 10 -> 5"),
+        (["--hyperparams", "n_epochs=5"], r"other hyperparameters .*n_epochs: run's 10, now 5"),
+        (["--n-envs", "4"], r"n_envs: run's 2, now 4"),
+        (
+            ["--hyperparams", "env_kwargs={}"],
+            "--hyperparams env_kwargs: a run trained on from --trained-agent",
+        ),
+        (["--save-replay-buffer"], "--save-replay-buffer: ppo has no replay buffer"),
         (["--backend", "rllib"], "resumes zoo runs \\(the sb3 backend\\)"),
     ],
 )
@@ -540,16 +546,55 @@ def test_a_resumed_run_keeps_its_set_up_or_says_why_not(args, message):
         run(parser.parse_args(argv))
 
 
-def test_resuming_runs_of_two_envs_or_a_run_without_model_is_refused(tmp_path):
+def test_resuming_is_refused_where_the_run_could_not_train_on_as_it_was(tmp_path):
+    import shutil
+
     from ghc_gym.training.train import add_train_arguments, run
 
-    runs = ROOT / "agents/results/v2/runs/ppo"
+    runs = ROOT / "agents/results/v2/runs"
+    crossing = runs / "ppo" / "ghc_gym-KukaCrossing-v1_1"
     parser = add_train_arguments(argparse.ArgumentParser())
-    two = [str(runs / "ghc_gym-KukaCrossing-v1_1"), str(runs / "ghc_gym-KukaForce-v2_1")]
-    with pytest.raises(SystemExit, match="runs of several envs"):
-        run(parser.parse_args(["--algo", "ppo", "--trained-agent", *two]))
-    with pytest.raises(SystemExit, match="no training run at"):
-        run(parser.parse_args(["--algo", "ppo", "--trained-agent", str(tmp_path)]))
+
+    def refused(paths, message, algo="ppo"):
+        with pytest.raises(SystemExit, match=message):
+            run(parser.parse_args(["--algo", algo, "--trained-agent", *map(str, paths)]))
+
+    refused([crossing, runs / "ppo" / "ghc_gym-KukaForce-v2_1"], "runs of several envs")
+    refused([crossing, crossing], "more than once")
+    refused([tmp_path], "no training run at")
+    refused([crossing / "typo.zip"], "no model file")
+    refused([crossing / "ghc_gym-KukaCrossing-v1"], "is the parameters folder of the zoo run")
+    # an off-policy run trains on from its replay buffer, which the committed runs did not keep
+    refused([runs / "sac" / "ghc_gym-KukaObstacle-v2_1"], "replay buffer, which the run did not save", "sac")
+    # the statistics are the final model's: not those of the best model
+    copy = tmp_path / "run"
+    shutil.copytree(crossing, copy)
+    shutil.copy(copy / "ghc_gym-KukaCrossing-v1.zip", copy / "best_model.zip")
+    refused([copy / "best_model.zip"], "statistics are its final model's")
+    (copy / "ghc_gym-KukaCrossing-v1" / "vecnormalize.pkl").unlink()
+    refused([copy], "its statistics \\(vecnormalize.pkl\\) are missing")
+
+
+def test_a_resumed_run_takes_its_env_kwargs_not_the_files(tmp_path):
+    """The zoo would take a resumed run's env kwargs from the file: the run's own go to it."""
+    import yaml
+
+    from ghc_gym.training.train import _resolve, _resumed_runs, add_train_arguments
+    from ghc_gym.training.zoo import zoo_arguments
+
+    entry = load_hyperparams(default_conf_file("ppo"), "ghc_gym/KukaCrossing-v1")
+    conf = tmp_path / "ppo.yml"
+    conf.write_text(
+        yaml.safe_dump({"ghc_gym/KukaCrossing-v1": {**entry, "env_kwargs": {"max_episode_steps": 20}}})
+    )
+    crossing = ROOT / "agents/results/v2/runs/ppo/ghc_gym-KukaCrossing-v1_1"
+    args = add_train_arguments(argparse.ArgumentParser()).parse_args(
+        ["--algo", "ppo", "--trained-agent", str(crossing), "--conf-file", str(conf)]
+    )
+    (info,) = _resumed_runs(args)
+    argv = zoo_arguments(_resolve(args, args.seed[0], info), tmp_path)
+    assert "--env-kwargs" not in argv  # the run had none
+    assert argv[argv.index("--hyperparams") + 1] == "env_kwargs:{}"
 
 
 def test_hyperparameter_differences_ignore_what_training_adds():
@@ -566,12 +611,25 @@ def test_hyperparameter_differences_ignore_what_training_adds():
     current = {"gamma": 0.95, "normalize": {"norm_obs": True}, "policy_kwargs": {"net_arch": [8]}}
     current |= {"n_timesteps": 3e5, "n_epochs": 10.0}
     assert hyperparameter_differences(saved, current) == []
-    assert hyperparameter_differences(saved, {**current, "gamma": 0.99}) == ["gamma: 0.95 -> 0.99"]
-    other = {**current, "policy_kwargs": {"net_arch": [8], "use_sde": True}}
-    assert hyperparameter_differences(saved, other) == [
-        "policy_kwargs: {'net_arch': [8], 'use_sde': False} -> {'net_arch': [8], 'use_sde': True}"
+    # what training overwrites is compared as training writes it
+    overwritten = {**current, "normalize": {"norm_obs": True, "gamma": 0.9}}
+    overwritten["policy_kwargs"] = {"net_arch": [8], "use_sde": True}
+    assert hyperparameter_differences(saved, overwritten) == []
+    assert hyperparameter_differences(saved, {**current, "gamma": 0.99}) == [
+        "gamma: run's 0.95, now 0.99",
+        "normalize: run's {'gamma': 0.95, 'norm_obs': True}, now {'norm_obs': True}",
     ]
-    assert hyperparameter_differences(saved, {**current, "ent_coef": 0.01}) == ["ent_coef: None -> 0.01"]
+    assert hyperparameter_differences(saved, {**current, "use_sde": True}) == [
+        "policy_kwargs: run's {'net_arch': [8], 'use_sde': False}, now {'net_arch': [8]}",
+        "use_sde: run's not set, now True",
+    ]
+    assert hyperparameter_differences(saved, {**current, "ent_coef": 0.01}) == [
+        "ent_coef: run's not set, now 0.01"
+    ]
+    ppo_saved = {k: v for k, v in saved.items() if k != "policy_kwargs"} | {
+        "policy_kwargs": {"net_arch": [8]}
+    }
+    assert hyperparameter_differences(ppo_saved, current) == []  # an algorithm that does not add use_sde
 
 
 def test_episode_series_mark_the_reward_phases(tmp_path):

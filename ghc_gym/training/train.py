@@ -28,7 +28,7 @@ from ghc_gym.training.config import (
     parse_kwargs,
     parse_overrides,
 )
-from ghc_gym.training.resume import hyperparameter_differences, resumable_run
+from ghc_gym.training.resume import OFF_POLICY, hyperparameter_differences, resumable_run
 from ghc_gym.training.zoo import ZOO_ALGOS, RunInfo, train_with_zoo
 
 __all__ = ["add_train_arguments", "algo_class", "main", "read_run_config", "train"]
@@ -124,6 +124,11 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         help="train on from these zoo runs (folders or their .zip; one per seed), in their own "
         "set-up; SB3 algorithms only",
     )
+    parser.add_argument(
+        "--save-replay-buffer",
+        action="store_true",
+        help="keep an off-policy run's replay buffer (replay_buffer.pkl), so that it can be trained on",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--device", default="cpu", help="torch device (default: cpu)")
     parser.add_argument("-v", "--verbose", type=int, default=1)
@@ -160,18 +165,25 @@ def _resolve(args: argparse.Namespace, seed: int, resumed: RunInfo | None = None
     overrides = parse_overrides(args.hyperparams)
     hyper.update(overrides)
     if resumed is not None:
+        if "env_kwargs" in overrides:
+            raise ValueError("--hyperparams env_kwargs: a run trained on from --trained-agent keeps its own")
         n_envs = {} if args.n_envs is None else {"n_envs": int(args.n_envs)}
         differences = hyperparameter_differences(resumed.hyperparams, {**hyper, **n_envs})
         if differences:
             raise ValueError(
                 f"--trained-agent {resumed.run_dir} was trained with other hyperparameters than "
-                f"{conf_file}'s entry for {args.env} ({'; '.join(differences)}): pass the run's "
-                "with --conf-file or --hyperparams"
+                f"{conf_file}'s entry for {args.env} with --hyperparams and --n-envs give "
+                f"({'; '.join(differences)}): give the run's values (the file it was trained with "
+                "through --conf-file, or --hyperparams, --n-envs)"
             )
     env_kwargs = dict(hyper.pop("env_kwargs", None) or {})
     env_kwargs.update(parse_kwargs(args.env_kwargs))
     if resumed is not None:
         env_kwargs = dict(resumed.env_kwargs)
+        # the zoo reads a resumed run's env kwargs from the file unless the command gives some, so
+        # the run's own go to it as a hyperparameter too (even when empty)
+        steps = {} if resumed.max_episode_steps is None else {"max_episode_steps": resumed.max_episode_steps}
+        overrides = {**overrides, "env_kwargs": {**env_kwargs, **steps}}
     n_envs = int(args.n_envs if args.n_envs is not None else hyper.pop("n_envs", 1))
     hyper.pop("n_envs", None)
     total = args.total_timesteps
@@ -193,6 +205,7 @@ def _resolve(args: argparse.Namespace, seed: int, resumed: RunInfo | None = None
         "eval_freq": int(args.eval_freq),
         "eval_episodes": int(args.eval_episodes),
         "checkpoint_freq": int(args.checkpoint_freq),
+        "save_replay_buffer": bool(getattr(args, "save_replay_buffer", False)),
         "conf_file": str(conf_file),
         "overrides": overrides,
         "hyperparams": hyper,
@@ -241,7 +254,8 @@ def _run_rllib(args: argparse.Namespace) -> int:
     """``ghc-gym train --backend rllib``: RLlib's PPO, one run per seed."""
     if args.algo != "ppo":
         raise SystemExit(f"ghc-gym train: --backend rllib runs PPO only, not {args.algo}")
-    ignored = [f"--{n}" for n in ("n_envs", "checkpoint_freq") if getattr(args, n)]
+    sb3_only = ("n_envs", "checkpoint_freq", "save_replay_buffer")
+    ignored = [f"--{n.replace('_', '-')}" for n in sb3_only if getattr(args, n, None)]
     if ignored:
         raise SystemExit(f"ghc-gym train: {ignored} are options of the sb3 backend; use --num-env-runners")
     import importlib.util
@@ -294,7 +308,7 @@ def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
     """
     paths = getattr(args, "trained_agent", None)
     if not paths:
-        args.env = args.env or DEFAULT_ENV
+        args.env = DEFAULT_ENV if args.env is None else args.env
         args.seed = args.seed if args.seed is not None else [0]
         return [None] * len(args.seed)
     if args.algo not in ZOO_ALGOS:
@@ -303,6 +317,9 @@ def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
     given = [option for option, value in setup if value is not None]
     if given:
         raise ValueError(f"{' and '.join(given)}: a run trained on from --trained-agent keeps its own set-up")
+    repeated = sorted({p for p in paths if paths.count(p) > 1})
+    if repeated:
+        raise ValueError(f"--trained-agent names {', '.join(repeated)} more than once")
     runs = [resumable_run(path, args.algo) for path in paths]
     envs = sorted({info.env_id for info in runs})
     if len(envs) > 1:
@@ -326,12 +343,14 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "backend", "sb3") == "rllib":
         if getattr(args, "trained_agent", None):
             raise SystemExit("ghc-gym train: --trained-agent resumes zoo runs (the sb3 backend)")
-        args.env = args.env or DEFAULT_ENV
+        args.env = DEFAULT_ENV if args.env is None else args.env
         args.seed = args.seed if args.seed is not None else [0]
         return _run_rllib(args)
     given = [f"--{n.replace('_', '-')}" for n in RLLIB_OPTIONS if getattr(args, n, None) is not None]
     if given:
         raise SystemExit(f"ghc-gym train: {given} are options of --backend rllib")
+    if getattr(args, "save_replay_buffer", False) and args.algo not in OFF_POLICY:
+        raise SystemExit(f"ghc-gym train: --save-replay-buffer: {args.algo} has no replay buffer")
     try:
         resumed = _resumed_runs(args)
         configs = [_resolve(args, seed, info) for seed, info in zip(args.seed, resumed, strict=True)]

@@ -95,6 +95,8 @@ def zoo_arguments(config: dict[str, Any], log_folder: str | Path) -> list[str]:
         argv += ["-n", str(config["total_timesteps"])]
     if config.get("trained_agent"):
         argv += ["--trained-agent", str(config["trained_agent"])]
+    if config.get("save_replay_buffer"):
+        argv += ["--save-replay-buffer"]
     if config.get("checkpoint_freq", 0) > 0:
         argv += ["--save-freq", str(config["checkpoint_freq"])]
     env_kwargs = dict(config.get("env_kwargs") or {})
@@ -310,7 +312,13 @@ def read_run(path: str | Path) -> RunInfo:
     """
     path = Path(path)
     model_file = path if path.suffix == ".zip" else None
+    if model_file is not None and not model_file.is_file():
+        raise FileNotFoundError(f"no model file {path}")
     run_dir = path.parent if model_file is not None else path
+    if (run_dir / "args.yml").is_file() and zoo_run_config(run_dir.parent) is not None:
+        raise FileNotFoundError(
+            f"{path} is the parameters folder of the zoo run {run_dir.parent}; name the run folder"
+        )
     zoo = zoo_run_config(run_dir)
     if zoo is not None:
         params = zoo["params_dir"]
