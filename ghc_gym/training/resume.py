@@ -14,11 +14,10 @@ start again from zero, and by default the run's seed seeds the new run.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any
 
-from ghc_gym.training.zoo import RunInfo, read_run
+from ghc_gym.training.zoo import RunInfo, read_run, zoo_env_name
 
 __all__ = ["BUDGET_KEYS", "OFF_POLICY", "hyperparameter_differences", "resumable_run"]
 
@@ -47,7 +46,7 @@ def resumable_run(path: str | Path, algo: str) -> RunInfo:
         )
     if info.algo != algo:
         raise ValueError(f"--trained-agent {path} is a {info.algo} run, not {algo} (--algo {info.algo})")
-    final = info.run_dir / f"{info.env_id.replace('/', '-').split(':')[-1]}.zip"
+    final = info.run_dir / f"{zoo_env_name(info.env_id)}.zip"
     normalized = bool(info.hyperparams.get("normalize"))
     if normalized and info.vecnormalize_path is None:
         raise ValueError(
@@ -68,15 +67,16 @@ def resumable_run(path: str | Path, algo: str) -> RunInfo:
     return info
 
 
-def _as_trained(key: str, value: Any, entry: dict[str, Any]) -> Any:
-    """The file's ``value`` of ``key`` as training saves it.
+def _as_trained(key: str, value: Any, entry: dict[str, Any], saved: Any) -> Any:
+    """The file's ``value`` of ``key`` (in ``entry``) as training saves it, beside the run's ``saved``.
 
     The zoo sets ``normalize["gamma"]`` to ``gamma``; stable-baselines3 sets
-    ``policy_kwargs["use_sde"]`` to ``use_sde``.
+    ``policy_kwargs["use_sde"]`` to ``use_sde`` for the algorithms that support it, which is
+    where the run's saved ``policy_kwargs`` holds it.
     """
     if key == "normalize" and isinstance(value, dict) and "gamma" in entry:
         return {**value, "gamma": entry["gamma"]}
-    if key == "policy_kwargs" and isinstance(value, dict):
+    if key == "policy_kwargs" and isinstance(value, dict) and isinstance(saved, dict) and "use_sde" in saved:
         return {**value, "use_sde": bool(entry.get("use_sde", False))}
     return value
 
@@ -89,15 +89,11 @@ def hyperparameter_differences(saved: dict[str, Any], current: dict[str, Any]) -
     stable-baselines3 add to ``normalize`` and ``policy_kwargs`` is not a difference.
     """
     skip = {"env_kwargs", *BUDGET_KEYS}
-    differences = []
-    for key in sorted((set(saved) | set(current)) - skip):
-        a = saved.get(key)
-        b = _as_trained(key, copy.deepcopy(current.get(key)), current)
-        if key == "policy_kwargs" and isinstance(a, dict) and isinstance(b, dict) and "use_sde" not in a:
-            b = {k: v for k, v in b.items() if k != "use_sde"}  # an algorithm that does not add it
-        if a != b:
-            differences.append(f"{key}: run's {_shown(key, saved)}, now {_shown(key, current)}")
-    return differences
+    return [
+        f"{key}: run's {_shown(key, saved)}, now {_shown(key, current)}"
+        for key in sorted((set(saved) | set(current)) - skip)
+        if saved.get(key) != _as_trained(key, current.get(key), current, saved.get(key))
+    ]
 
 
 def _shown(key: str, entry: dict[str, Any]) -> str:

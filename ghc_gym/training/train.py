@@ -172,18 +172,14 @@ def _resolve(args: argparse.Namespace, seed: int, resumed: RunInfo | None = None
         if differences:
             raise ValueError(
                 f"--trained-agent {resumed.run_dir} was trained with other hyperparameters than "
-                f"{conf_file}'s entry for {args.env} with --hyperparams and --n-envs give "
+                f"{conf_file}'s entry for {args.env} (with --hyperparams and --n-envs) gives "
                 f"({'; '.join(differences)}): give the run's values (the file it was trained with "
                 "through --conf-file, or --hyperparams, --n-envs)"
             )
     env_kwargs = dict(hyper.pop("env_kwargs", None) or {})
     env_kwargs.update(parse_kwargs(args.env_kwargs))
     if resumed is not None:
-        env_kwargs = dict(resumed.env_kwargs)
-        # the zoo reads a resumed run's env kwargs from the file unless the command gives some, so
-        # the run's own go to it as a hyperparameter too (even when empty)
-        steps = {} if resumed.max_episode_steps is None else {"max_episode_steps": resumed.max_episode_steps}
-        overrides = {**overrides, "env_kwargs": {**env_kwargs, **steps}}
+        env_kwargs = dict(resumed.env_kwargs)  # --env-kwargs is refused with --trained-agent
     n_envs = int(args.n_envs if args.n_envs is not None else hyper.pop("n_envs", 1))
     hyper.pop("n_envs", None)
     total = args.total_timesteps
@@ -299,6 +295,12 @@ def _run_rllib(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_env_and_seed(args: argparse.Namespace) -> None:
+    """Set ``env`` and ``seed`` where the command line leaves them to their defaults."""
+    args.env = DEFAULT_ENV if args.env is None else args.env
+    args.seed = [0] if args.seed is None else args.seed
+
+
 def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
     """The runs of ``--trained-agent``, one per seed (None each without it); sets ``env`` and ``seed``.
 
@@ -308,8 +310,7 @@ def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
     """
     paths = getattr(args, "trained_agent", None)
     if not paths:
-        args.env = DEFAULT_ENV if args.env is None else args.env
-        args.seed = args.seed if args.seed is not None else [0]
+        _default_env_and_seed(args)
         return [None] * len(args.seed)
     if args.algo not in ZOO_ALGOS:
         raise ValueError(f"--trained-agent resumes zoo runs of {', '.join(ZOO_ALGOS)}, not {args.algo}")
@@ -335,7 +336,7 @@ def _resumed_runs(args: argparse.Namespace) -> list[RunInfo | None]:
         raise ValueError(
             f"--seed gives {len(args.seed)} seeds for {len(runs)} --trained-agent runs; give one each"
         )
-    return list(runs)
+    return runs
 
 
 def run(args: argparse.Namespace) -> int:
@@ -343,8 +344,7 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "backend", "sb3") == "rllib":
         if getattr(args, "trained_agent", None):
             raise SystemExit("ghc-gym train: --trained-agent resumes zoo runs (the sb3 backend)")
-        args.env = DEFAULT_ENV if args.env is None else args.env
-        args.seed = args.seed if args.seed is not None else [0]
+        _default_env_and_seed(args)
         return _run_rllib(args)
     given = [f"--{n.replace('_', '-')}" for n in RLLIB_OPTIONS if getattr(args, n, None) is not None]
     if given:

@@ -105,6 +105,10 @@ def zoo_arguments(config: dict[str, Any], log_folder: str | Path) -> list[str]:
     if env_kwargs:
         argv += ["--env-kwargs", *(f"{k}:{_python_literal(v)}" for k, v in env_kwargs.items())]
     overrides = dict(config.get("overrides") or {})
+    if config.get("trained_agent"):
+        # the zoo builds a resumed run's envs from the file's env kwargs unless the command line
+        # gives some: the run's own (even none) go to it as a hyperparameter too
+        overrides["env_kwargs"] = env_kwargs
     if config.get("n_envs_override"):
         overrides["n_envs"] = int(config["n_envs_override"])
     if overrides:
