@@ -34,6 +34,9 @@ from ghc_gym.training.statistics import (
     within,
 )
 
+#: Spec prefixes of learned policies (a model's own choices, its expected priorities, a profile).
+LEARNED = ("sb3:", "sb3-expected:", "sb3-expected[", "cmaes:")
+
 
 def _fmt(x: float) -> str:
     return f"{x:.4g}" if abs(x) < 1e4 else f"{x:.3e}"
@@ -68,7 +71,7 @@ def _extra_rows(path: Path, table: dict) -> tuple[dict, dict]:
             raise SystemExit(f"{extra} holds other episodes or env kwargs than {path}")
         for r in other["results"]:
             spec = r["policy"]
-            if spec.startswith(("sb3:", "cmaes:")):
+            if spec.startswith(LEARNED):
                 rows[spec] = r
                 returns[spec] = other["episode_returns"][spec]
             elif spec in table["episode_returns"] and not np.allclose(
@@ -131,7 +134,7 @@ def env_rows(path: Path) -> EnvRows:
         rows=rows,
         scores=scores,
         summaries=summaries,
-        learned=[s for s in rows if s.startswith(("sb3:", "cmaes:"))],
+        learned=[s for s in rows if s.startswith(LEARNED)],
         best_fixed=max(fixed, key=lambda s: summaries[s].iqm) if fixed else None,
         rule=next((s for s in rows if s.startswith("scripted")), None),
         non_strict=non_strict,

@@ -494,7 +494,8 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
         action="append",
         required=True,
         metavar="SPEC",
-        help="sb3:PATH, cmaes:PATH, fixed:1>2>3, alpha:V12,V13,V23, schedule:paper, scripted, random "
+        help="sb3:PATH, sb3-expected:PATH, cmaes:PATH, fixed:1>2>3, alpha:V12,V13,V23, schedule:paper, "
+        "scripted, random "
         "(repeatable)",
     )
     parser.add_argument(

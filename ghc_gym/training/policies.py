@@ -7,22 +7,26 @@ the phase's reward weights. Under ``VecNormalize`` pass them ``venv.get_original
 
 Policy specs (``ghc-gym evaluate --policy``):
 
-===================  =====================================================================
-``sb3:PATH``         a training run (``ghc-gym train`` or ``python -m rl_zoo3.train``): its folder
-                     (the final model) or a model file in it (``best_model.zip``); the run's
-                     ``VecNormalize`` statistics and wrappers are applied and it is played in
-                     its run's env set-up. A glob pattern (quoted) matches several runs, e.g.
-                     one per training seed.
-``cmaes:PATH``       a priority profile saved by CMA-ES (``best_profile.json`` or its folder).
-``fixed:1>2>3``      a constant hierarchy.
-``alpha:0.8,0.5,1``  constant pairwise values in [0, 1] (non-strict), one per task pair
-                     ``(1,2), (1,3), (2,3)``, then optionally one activation per deletable task.
-``schedule:paper``   the paper's schedule (:class:`~ghc_gym.schedules.SchedulePolicy`) with the
-                     env's phase duration; ``schedule:3>2>1 => 1>2>3`` any other.
-``scripted``         the env's own rule (``env.unwrapped.scripted_hierarchy(observation)``);
-                     ``scripted:near=0.3`` with other thresholds.
-``random``           uniform random actions, seeded per episode.
-===================  =====================================================================
+========================  =====================================================================
+``sb3:PATH``              a training run (``ghc-gym train`` or ``python -m rl_zoo3.train``): its folder
+                          (the final model) or a model file in it (``best_model.zip``); the run's
+                          ``VecNormalize`` statistics and wrappers are applied and it is played in
+                          its run's env set-up. A glob pattern (quoted) matches several runs, e.g.
+                          one per training seed.
+``sb3-expected:PATH``     a run of a hierarchy layer (PPO, A2C) played as the priority matrix its
+                          distribution over hierarchies expects, through the priority layer
+                          (:mod:`~ghc_gym.training.expected_priorities`); ``sb3-expected[T]:PATH``
+                          with the temperature ``T`` (default 1).
+``cmaes:PATH``            a priority profile saved by CMA-ES (``best_profile.json`` or its folder).
+``fixed:1>2>3``           a constant hierarchy.
+``alpha:0.8,0.5,1``       constant pairwise values in [0, 1] (non-strict), one per task pair
+                          ``(1,2), (1,3), (2,3)``, then optionally one activation per deletable task.
+``schedule:paper``        the paper's schedule (:class:`~ghc_gym.schedules.SchedulePolicy`) with the
+                          env's phase duration; ``schedule:3>2>1 => 1>2>3`` any other.
+``scripted``              the env's own rule (``env.unwrapped.scripted_hierarchy(observation)``);
+                          ``scripted:near=0.3`` with other thresholds.
+``random``                uniform random actions, seeded per episode.
+========================  =====================================================================
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import numpy as np
 
 from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule, SchedulePolicy
+from ghc_gym.training.expected_priorities import ExpectedPrioritiesPolicy, expected_setup, parse_expected_kind
 from ghc_gym.training.run_setup import RunSetup
 
 __all__ = [
@@ -247,11 +252,12 @@ def spec_setups(spec: str) -> list[RunSetup] | None:
             record = json.loads((path / "ghc_gym_run.json").read_text())
             out.append(RunSetup(record["env_id"], dict(record["env_kwargs"]), record["max_episode_steps"]))
         return out
-    if kind == "sb3":
+    if kind == "sb3" or parse_expected_kind(kind) is not None:
         from ghc_gym.training.zoo import read_run
 
         runs = [read_run(p) for p in _paths(arg, _is_run)]
-        return [RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps) for run in runs]
+        setups = [RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps) for run in runs]
+        return setups if kind == "sb3" else [expected_setup(s) for s in setups]
     if kind == "cmaes":
         setups = [_profile_setup(p) for p in _paths(arg, _is_profile)]
         return setups if all(s is not None for s in setups) else None
@@ -335,6 +341,9 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     base = env.unwrapped
     if kind == "sb3":
         return [SB3Policy(p, env) for p in _paths(arg, _is_run)]
+    temperature = parse_expected_kind(kind)
+    if temperature is not None:
+        return [ExpectedPrioritiesPolicy(p, env, temperature) for p in _paths(arg, _is_run)]
     if kind == "cmaes":
         from ghc_gym.training.cmaes import ProfilePolicy
 
@@ -359,7 +368,7 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     if kind == "random":
         return [RandomPolicy(env.action_space, int(arg) if arg else 0)]
     raise ValueError(
-        f"unknown policy spec {spec!r}: use sb3:PATH, cmaes:PATH, rllib:PATH, fixed:1>2>3, "
-        "alpha:v12,v13,v23, "
+        f"unknown policy spec {spec!r}: use sb3:PATH, sb3-expected:PATH, cmaes:PATH, rllib:PATH, "
+        "fixed:1>2>3, alpha:v12,v13,v23, "
         "schedule:paper, scripted or random"
     )
