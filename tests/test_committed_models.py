@@ -107,3 +107,26 @@ def test_a_committed_model_replays_its_first_held_out_episode(run, tmp_path):
     (row,) = evaluate([policy], episodes=1, seed=1000, figures=False, verbose=False)
     assert row["setup"] == "run" and row["episodes"] == 1
     np.testing.assert_allclose(row["return"], expected, rtol=1e-9)
+
+
+#: committed PPO model -> its env; played as its expected priorities at the temperature chosen on
+#: selection seeds, it must replay its row of ``<EnvName>/extra_expected`` (the first model of each)
+EXPECTED_PLAY = {
+    "ppo/ghc_gym-KukaObstacle-v2_3": "KukaObstacle-v2",
+    "ppo/ghc_gym-KukaForce-v2_1": "KukaForce-v2",
+    "ppo/ghc_gym-KukaCrossing-v1_1": "KukaCrossing-v1",
+}
+
+
+@pytest.mark.parametrize("run", sorted(EXPECTED_PLAY))
+def test_a_committed_model_replays_its_expected_priority_row(run):
+    env = EXPECTED_PLAY[run]
+    chosen = json.loads((RESULTS / "selection" / "expected_priorities" / "chosen.json").read_text())
+    temperature = chosen[f"ghc_gym/{env}"]
+    spec = f"sb3-expected[{temperature:g}]:agents/results/v2/runs/ppo/ghc_gym-{env}_*"
+    committed = json.loads((RESULTS / env / "extra_expected" / "results.json").read_text())
+    expected = committed["episode_returns"][spec][0][0]  # the glob's first model, seed 1000
+    policy = f"sb3-expected[{temperature:g}]:{RESULTS / 'runs' / run}"
+    (row,) = evaluate([policy], episodes=1, seed=1000, figures=False, verbose=False)
+    assert row["setup"] == "run" and row["switches"] == 0
+    np.testing.assert_allclose(row["return"], expected, rtol=1e-9)

@@ -11,7 +11,7 @@ OUT=agents/results/v2/selection/expected_priorities
 RUNS=agents/results/v2/runs/ppo
 declare -A RULE=([ghc_gym/KukaObstacle-v2]="scripted:near=0.2" [ghc_gym/KukaForce-v2]="scripted:switch_time=0"
                  [ghc_gym/KukaCrossing-v1]="scripted:near=0.3")
-TEMPERATURES="0.75 1 1.5 2"
+TEMPERATURES="0.75 1 1.25 1.5 2"
 envs=("$@")
 [ ${#envs[@]} -eq 0 ] && envs=(ghc_gym/KukaObstacle-v2 ghc_gym/KukaForce-v2 ghc_gym/KukaCrossing-v1)
 for env in "${envs[@]}"; do
