@@ -34,6 +34,7 @@ import argparse
 import csv
 import json
 import re
+import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -217,7 +218,7 @@ def plot_episode(series: dict[str, np.ndarray], task_names: Sequence[str], title
     ax_a.set_ylabel("priority alpha_ij [-]")
     ax_a.set_ylim(-0.05, 1.05)
     ax_a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    ax_a.set_title(title)
+    ax_a.set_title("\n".join(textwrap.wrap(title, 90)), fontsize=10)
     for k, name in enumerate(task_names):
         ax_e.semilogy(t, np.maximum(series["errors"][:, k], 1e-9), label=f"{name} [{_unit(name)}]")
     ax_e.set_xlabel("time since reset [s]")
