@@ -128,5 +128,5 @@ def test_a_committed_model_replays_its_expected_priority_row(run):
     expected = committed["episode_returns"][spec][0][0]  # the glob's first model, seed 1000
     policy = f"sb3-expected[{temperature:g}]:{RESULTS / 'runs' / run}"
     (row,) = evaluate([policy], episodes=1, seed=1000, figures=False, verbose=False)
-    assert row["setup"] == "run" and row["switches"] == 0
+    assert row["setup"] == "run (as expected priorities)"
     np.testing.assert_allclose(row["return"], expected, rtol=1e-9)

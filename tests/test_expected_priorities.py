@@ -6,6 +6,7 @@ The model is the committed PPO run of KukaForce-v2 (seed 0, a hierarchy layer ov
 reads its logits from.
 """
 
+import json
 import math
 from pathlib import Path
 
@@ -86,10 +87,26 @@ def test_the_commanded_matrix_is_the_probability_weighted_sum_of_the_hierarchies
     assert len(matrices) == policy.inner.model.action_space.n
     actions, _ = policy.predict(observations)
     layer = play_env.unwrapped.action_layer
+    play_env.reset(seed=0)
     for a, w in zip(actions, p, strict=True):
-        commanded = layer.parametrization.decode(0.5 * (np.asarray(a, dtype=float) + 1.0))
+        *_, terminated, truncated, _ = play_env.step(a)
+        target = layer.get_state()["alpha_to"]  # what the layer moves the priorities to
         expected = sum(wk * m for wk, m in zip(w, matrices, strict=True))
-        np.testing.assert_allclose(commanded, expected, atol=1e-5)
+        np.testing.assert_allclose(target, expected, atol=1e-5)
+        if terminated or truncated:
+            play_env.reset(seed=0)
+
+
+def test_an_entry_that_is_one_in_every_hierarchy_stays_a_valid_priority(play_env, observations):
+    policy = ExpectedPrioritiesPolicy(RUN, play_env)
+    policy.matrices = np.stack([policy.matrices[0]] * len(policy.matrices))
+    k = len(policy.matrices)
+    policy.weights = lambda obs: np.full((len(obs), k), 1.0 / k + 1e-16)  # sums to one ulp above 1
+    actions, _ = policy.predict(observations[:3])
+    layer = play_env.unwrapped.action_layer
+    for a in actions:
+        commanded = layer.parametrization.decode(0.5 * (np.asarray(a, dtype=float) + 1.0))
+        np.testing.assert_allclose(commanded, policy.matrices[0], atol=1e-6)
 
 
 @settings(max_examples=20, deadline=None)
@@ -114,6 +131,25 @@ def test_at_a_low_temperature_it_plays_the_models_own_episode(tmp_path):
     np.testing.assert_allclose(cold["jerk"], own["jerk"], rtol=1e-5)
 
 
+def test_the_baselines_beside_it_keep_the_runs_own_layer(tmp_path):
+    evaluate(
+        [f"sb3-expected[2]:{RUN}", "fixed:1>2>3"],
+        episodes=1,
+        seed=1000,
+        max_episode_steps=STEPS,
+        out=tmp_path,
+        figures=False,
+        verbose=False,
+    )
+    played = json.loads((tmp_path / "results.json").read_text())["setups"]
+    assert played[f"sb3-expected[2]:{RUN}"]["env_kwargs"] == {
+        "action": "priorities",
+        "parametrization": "full",
+    }
+    assert played[f"sb3-expected[2]:{RUN}"]["note"].endswith("(as expected priorities)")
+    assert played["fixed:1>2>3"]["env_kwargs"] == {}  # the run's training set-up: the hierarchy layer
+
+
 def test_it_plays_in_its_runs_set_up_on_the_priority_layer():
     (setup,) = spec_setups(f"sb3-expected:{RUN}")
     assert setup == RunSetup(ENV, {"action": "priorities", "parametrization": "full"}, None)
@@ -129,16 +165,19 @@ def test_it_plays_in_its_runs_set_up_on_the_priority_layer():
 
 
 def test_expected_setup_keeps_the_transition_and_drops_the_hierarchy_options():
-    run = RunSetup(
-        ENV,
-        {"transition_time": 0.2, "hierarchies": ["1>2>3", "3>2>1"], "action_options": {"switch_cost": 0.5}},
-        40,
-    )
+    run = RunSetup(ENV, {"transition_time": 0.2, "hierarchies": ["1>2>3", "3>2>1"]}, 40)
     assert expected_setup(run) == RunSetup(
         ENV, {"transition_time": 0.2, "action": "priorities", "parametrization": "full"}, 40
     )
     with pytest.raises(ValueError, match="dwell_time=0.3"):
         expected_setup(RunSetup(ENV, {"dwell_time": 0.3}, None))
+    with pytest.raises(ValueError, match="dwell_time=0.2"):
+        expected_setup(RunSetup(ENV, {"dwell_time": None, "action_options": {"dwell_time": 0.2}}, None))
+    with pytest.raises(ValueError, match="switch_cost=0.5"):
+        expected_setup(RunSetup(ENV, {"action_options": {"switch_cost": 0.5}}, None))
+    assert expected_setup(RunSetup(ENV, {"action_options": {"switch_cost": 0.0}}, None)) == RunSetup(
+        ENV, {"action": "priorities", "parametrization": "full"}, None
+    )
 
 
 @pytest.mark.parametrize(
@@ -165,8 +204,9 @@ def test_refusals(play_env):
     with pytest.raises(ValueError, match="parametrization='full'"):
         ExpectedPrioritiesPolicy(RUN, pairwise)
     pairwise.close()
-    with pytest.raises(ValueError, match="temperature must be a number > 0"):
-        ExpectedPrioritiesPolicy(RUN, play_env, 0.0)
+    for bad in (0.0, -1.0, float("inf"), True):
+        with pytest.raises(ValueError, match="temperature must be a number > 0"):
+            ExpectedPrioritiesPolicy(RUN, play_env, bad)
     with pytest.raises(ValueError, match="unknown policy spec"):
         load_policies(f"sb3-expectd:{RUN}", play_env)
     other = gym.make("ghc_gym/KukaObstacle-v2", action="priorities", parametrization="full")

@@ -18,6 +18,8 @@ rule = json.load(open("agents/results/v2/rules/tuned_rules.json"))[env_id]["spec
 print(f"{chosen:g}", rule)
 PY
 )
+runs=agents/results/v2/runs/ppo
+[ "$env_id" = ghc_gym/KukaPrioritySwitch-v2 ] && runs=agents/results/v2/runs/ppo_600k  # its 600k row
 ghc-gym evaluate --env "$env_id" --env-kwargs "{}" --episodes 10 --seed 1000 --no-figures \
   --out "agents/results/v2/$name/extra_expected" --policy "$rule" --policy "fixed:$fixed" \
-  --policy "sb3-expected[$temperature]:agents/results/v2/runs/ppo/ghc_gym-${name}_*"
+  --policy "sb3-expected[$temperature]:$runs/ghc_gym-${name}_*"

@@ -3,21 +3,28 @@
 # (sb3-expected[T]:PATH) on selection seeds 500-509: each env's committed PPO models, its tuned rule
 # and the models' own choices (sb3:) on the same episodes; agents/select_temperature.py then
 # picks, per env, the temperature with the highest IQM whose joint jerk is at most 1.5x the rule's.
-#   agents/scripts/select_temperature.sh [ENV_ID ...]   (default: the three envs below)
+#   agents/scripts/select_temperature.sh [ENV_ID ...]   (default: the five envs below; the jerk bound
+#   is a target where a learned policy beats the rule, the obstacle, crossing and force envs)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 OUT=agents/results/v2/selection/expected_priorities
 RUNS=agents/results/v2/runs/ppo
 declare -A RULE=([ghc_gym/KukaObstacle-v2]="scripted:near=0.2" [ghc_gym/KukaForce-v2]="scripted:switch_time=0"
-                 [ghc_gym/KukaCrossing-v1]="scripted:near=0.3")
+                 [ghc_gym/KukaCrossing-v1]="scripted:near=0.3" [ghc_gym/KukaLemniscate-v2]="scripted"
+                 [ghc_gym/KukaPrioritySwitch-v2]="scripted")
+# The models of each env: the protocol's 300k-step runs, on the switch env the 600k-step ones (the
+# row within 5 % of its rule).
+declare -A MODELS=([ghc_gym/KukaPrioritySwitch-v2]=agents/results/v2/runs/ppo_600k)
 TEMPERATURES="0.75 1 1.25 1.5 2"
 envs=("$@")
-[ ${#envs[@]} -eq 0 ] && envs=(ghc_gym/KukaObstacle-v2 ghc_gym/KukaForce-v2 ghc_gym/KukaCrossing-v1)
+[ ${#envs[@]} -eq 0 ] && envs=(ghc_gym/KukaObstacle-v2 ghc_gym/KukaForce-v2 ghc_gym/KukaCrossing-v1
+                                ghc_gym/KukaLemniscate-v2 ghc_gym/KukaPrioritySwitch-v2)
 for env in "${envs[@]}"; do
   name=${env#ghc_gym/}
-  specs=(--policy "${RULE[$env]}" --policy "sb3:$RUNS/ghc_gym-${name}_*")
-  for t in $TEMPERATURES; do specs+=(--policy "sb3-expected[$t]:$RUNS/ghc_gym-${name}_*"); done
+  runs=${MODELS[$env]:-$RUNS}
+  specs=(--policy "${RULE[$env]}" --policy "sb3:$runs/ghc_gym-${name}_*")
+  for t in $TEMPERATURES; do specs+=(--policy "sb3-expected[$t]:$runs/ghc_gym-${name}_*"); done
   ghc-gym evaluate --env "$env" --env-kwargs "{}" --episodes 10 --seed 500 --no-figures \
     --out "$OUT/$name" "${specs[@]}"
 done

@@ -1,6 +1,6 @@
 """A policy that chooses among hierarchies, played as the priority matrix its choice expects.
 
-A PPO (or A2C) policy on a hierarchy layer (``action="hierarchies"``, every ``-v2`` id) gives a
+A PPO policy on a hierarchy layer (``action="hierarchies"``, every ``-v2`` id) gives a
 probability ``p_k(s)`` to each hierarchy ``k``; the ``sb3:`` spec plays its most probable one,
 so the policy switches whenever the top two swap, and each switch is a torque transient. GHC
 commands any matrix between strict hierarchies, so the same policy can instead command
@@ -9,9 +9,12 @@ commands any matrix between strict hierarchies, so the same policy can instead c
 
 the priority matrix the policy's distribution expects (``T = 1``; ``T -> 0`` is the most probable
 hierarchy, larger ``T`` blends more), through the priority layer with the full parametrization,
-whose action is linear in ``alpha`` and so reaches exactly that matrix, along the run's eq. 15
-transition. Where the policy is sure, this is its choice; where it hesitates between two
-hierarchies, it blends them instead of switching back and forth. Nothing is retrained: the spec
+whose action is linear in ``alpha`` and so targets exactly that matrix; the priorities move to
+each step's target along the run's eq. 15 transition (with a transition as long as the decision
+period they trail a target that moves every step). Where the policy is sure, this is its choice;
+where it hesitates between two hierarchies, it blends them instead of switching back and forth.
+The model then observes blended priorities, which it met in training only during transitions.
+Nothing is retrained: the spec
 ``sb3-expected:PATH`` (``sb3-expected[T]:PATH`` for another temperature) plays a run's model
 this way in its run's set-up with ``action="priorities", parametrization="full"``.
 """
@@ -29,7 +32,13 @@ from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.controller.priorities import parse_hierarchy
 from ghc_gym.training.run_setup import RunSetup
 
-__all__ = ["EXPECTED_KIND", "ExpectedPrioritiesPolicy", "expected_setup", "parse_expected_kind"]
+__all__ = [
+    "EXPECTED_KIND",
+    "ExpectedPrioritiesPolicy",
+    "expected_setup",
+    "is_expected_spec",
+    "parse_expected_kind",
+]
 
 #: The policy spec kind (``sb3-expected:PATH``, ``sb3-expected[T]:PATH``).
 EXPECTED_KIND = "sb3-expected"
@@ -40,10 +49,19 @@ _PLAY_KWARGS = {"action": "priorities", "parametrization": "full"}
 _HIERARCHY_ONLY = ("hierarchies", "dwell_time", "switch_cost")
 
 
+def is_expected_spec(spec: str) -> bool:
+    """Whether a policy spec is an ``sb3-expected`` one."""
+    return spec.startswith((EXPECTED_KIND + ":", EXPECTED_KIND + "["))
+
+
 def parse_expected_kind(kind: str) -> float | None:
     """The temperature of an ``sb3-expected`` spec kind (None: another kind).
 
-    ``"sb3-expected"`` -> 1.0, ``"sb3-expected[1.5]"`` -> 1.5.
+    Args:
+        kind: the part of a policy spec before its first colon.
+
+    Returns:
+        ``"sb3-expected"`` -> 1.0, ``"sb3-expected[1.5]"`` -> 1.5; None for another kind.
 
     Raises:
         ValueError: a malformed temperature, or one that is not a finite number > 0.
@@ -70,21 +88,27 @@ def parse_expected_kind(kind: str) -> float | None:
 def expected_setup(run: RunSetup) -> RunSetup:
     """Where a hierarchy run is played as its expected priorities: its set-up on the priority layer.
 
-    The run's env kwargs with ``action="priorities", parametrization="full"``; its hierarchy
-    choices and switch cost are left out (a blend makes no switch to charge), its eq. 15
-    transition is kept.
+    Args:
+        run: the run's training set-up.
+
+    Returns:
+        The run's env kwargs with ``action="priorities", parametrization="full"``, its hierarchy
+        choices left out (the policy reads them from the run), its eq. 15 transition kept.
 
     Raises:
-        ValueError: the run was trained with a dwell time, which a blend cannot keep.
+        ValueError: the run was trained with a dwell time (which holds discrete choices back) or
+            a switch cost (which a blend never pays, so its return would not be the run's
+            reward): neither can be kept.
     """
     kwargs = dict(run.env_kwargs)
     options = dict(kwargs.pop("action_options", None) or {})
-    dwell = kwargs.get("dwell_time", options.get("dwell_time")) or 0.0
-    if dwell:
-        raise ValueError(
-            f"sb3-expected: the run was trained with dwell_time={dwell}, which holds discrete choices "
-            "back; a blend of hierarchies cannot keep it (play it with sb3:PATH)"
-        )
+    for name in ("dwell_time", "switch_cost"):
+        value = kwargs.get(name) or options.get(name) or 0.0
+        if value:
+            raise ValueError(
+                f"sb3-expected: the run was trained with {name}={value}, which a blend of hierarchies "
+                "cannot keep (it never switches); play it with sb3:PATH"
+            )
     for name in _HIERARCHY_ONLY:
         kwargs.pop(name, None)
         options.pop(name, None)
@@ -99,7 +123,7 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
 
     Args:
         path: a run folder or model file (as for ``sb3:``) of a policy with a probability per
-            hierarchy (PPO, A2C) trained on a hierarchy layer without an ``env_wrapper``.
+            hierarchy (PPO) trained on a hierarchy layer without an ``env_wrapper``.
         env: an env of :func:`expected_setup` of the run (a priority layer with the full
             parametrization) whose observations are the run's.
         temperature: ``T`` of the module docstring (> 0).
@@ -114,7 +138,9 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
         from ghc_gym.training.evaluate import make_env
         from ghc_gym.training.policies import SB3Policy
 
-        if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
+        if isinstance(temperature, bool) or not (
+            isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0
+        ):
             raise ValueError(f"temperature must be a number > 0, got {temperature!r}")
         self.temperature = float(temperature)
         self.inner = SB3Policy(path)
@@ -127,7 +153,7 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
         if not hasattr(model.policy, "get_distribution"):
             raise ValueError(
                 f"sb3-expected: {self.inner.path} ({self.inner.run.algo}) has no action distribution to "
-                "take the expectation of; it plays PPO and A2C policies (use sb3:PATH)"
+                "take the expectation of; it plays PPO policies (use sb3:PATH)"
             )
         if self.inner.run.env_wrapper:
             raise ValueError(
@@ -138,10 +164,15 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
         trained = make_env(own.env_id, own.env_kwargs, own.max_episode_steps)
         try:
             layer = trained.unwrapped.action_layer
-            if layer.name != "hierarchies" or layer.action_space.n != model.action_space.n:
+            if layer.name != "hierarchies":
                 raise ValueError(
                     f"sb3-expected: {self.inner.path} was trained with action={layer.name!r}; it plays "
                     "runs of a hierarchy layer (use sb3:PATH)"
+                )
+            if layer.action_space.n != model.action_space.n:
+                raise ValueError(
+                    f"sb3-expected: {self.inner.path} chooses among {model.action_space.n} hierarchies, "
+                    f"its run's env offers {layer.action_space.n}"
                 )
             #: The hierarchies the policy chooses among, in the order of its actions.
             self.hierarchies: list[str] = list(layer.hierarchies)
@@ -166,7 +197,15 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
         self.setup = expected_setup(self.inner.setup)
 
     def weights(self, observations: np.ndarray) -> np.ndarray:
-        """``w = softmax(logits / T)`` per (unnormalized) observation, ``(n, k)``."""
+        """The weights of the hierarchies.
+
+        Args:
+            observations: unnormalized observations ``(n, obs_dim)`` (normalized here as in
+                training).
+
+        Returns:
+            ``w = softmax(logits / T)``, ``(n, k)``, in the order of :attr:`hierarchies`.
+        """
         import torch
 
         obs = np.asarray(observations, dtype=float)
@@ -181,8 +220,16 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
         return w / w.sum(axis=1, keepdims=True)
 
     def expected_alpha(self, observations: np.ndarray) -> np.ndarray:
-        """``sum_k w_k alpha_k`` per observation, ``(n, n_tasks, n_tasks)``."""
-        return np.einsum("nk,kij->nij", self.weights(observations), self.matrices)
+        """The expected priority matrices.
+
+        Args:
+            observations: unnormalized observations ``(n, obs_dim)``.
+
+        Returns:
+            ``sum_k w_k alpha_k``, ``(n, n_tasks, n_tasks)``, clipped to [0, 1] (an entry that is
+            1 in every hierarchy can sum to one rounding error above it).
+        """
+        return np.clip(np.einsum("nk,kij->nij", self.weights(observations), self.matrices), 0.0, 1.0)
 
     def predict_batch(
         self, observations: np.ndarray, state: Any, episode_start: np.ndarray | None, deterministic: bool

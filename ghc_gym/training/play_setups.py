@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
+from ghc_gym.training.expected_priorities import is_expected_spec
 from ghc_gym.training.policies import spec_setups
 from ghc_gym.training.run_setup import RunSetup
 
@@ -26,7 +27,8 @@ class SpecSetup(NamedTuple):
     Attributes:
         setup: its first run's set-up with the command's overrides (the table's for a spec that is
             not a training run).
-        note: ``""`` (not a training run), ``"run"`` (every run in its own set-up) or
+        note: ``""`` (not a training run), ``"run"`` (every run in its own set-up; ``"run (as
+            expected priorities)"`` for ``sb3-expected``, on the priority layer) or
             ``"overridden: ..."`` (what the command changed in any of its runs).
         runs: each run's set-up with the overrides, in the order its policies load (empty for a
             spec that is not a training run).
@@ -51,7 +53,10 @@ def policy_setups(
         ValueError: no ``env_id`` and no policy is a training run.
     """
     learned = {spec: spec_setups(spec) for spec in specs}
-    first = next((runs[0] for runs in learned.values() if runs), None)
+    # The table's set-up is a run's training set-up, not the one a spec plays it in (sb3-expected
+    # plays a hierarchy run on the priority layer, where the baselines would lose their layer).
+    trained = (spec_setups(spec, played=False) for spec, runs in learned.items() if runs)
+    first = next((runs[0] for runs in trained if runs), None)
     if env_id is None and first is None:
         raise ValueError("give --env: no policy is a training run whose env could be used")
     base_id = env_id if env_id is not None else first.env_id
@@ -72,6 +77,8 @@ def policy_setups(
             played.append(setup)
             changed += [p for p in phrases if p not in changed]
         note = "overridden: " + "; ".join(changed) if changed else "run"
+        if is_expected_spec(spec):
+            note += " (as expected priorities)"
         out[spec] = SpecSetup(played[0], note, tuple(played))
     return table, out
 

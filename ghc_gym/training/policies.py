@@ -13,7 +13,7 @@ Policy specs (``ghc-gym evaluate --policy``):
                           ``VecNormalize`` statistics and wrappers are applied and it is played in
                           its run's env set-up. A glob pattern (quoted) matches several runs, e.g.
                           one per training seed.
-``sb3-expected:PATH``     a run of a hierarchy layer (PPO, A2C) played as the priority matrix its
+``sb3-expected:PATH``     a PPO run of a hierarchy layer played as the priority matrix its
                           distribution over hierarchies expects, through the priority layer
                           (:mod:`~ghc_gym.training.expected_priorities`); ``sb3-expected[T]:PATH``
                           with the temperature ``T`` (default 1).
@@ -236,10 +236,18 @@ def spec_setup(spec: str) -> RunSetup | None:
     return setups[0] if setups else None
 
 
-def spec_setups(spec: str) -> list[RunSetup] | None:
-    """The training set-up of each run a learned spec names, in the order of :func:`load_policies`.
+def spec_setups(spec: str, played: bool = True) -> list[RunSetup] | None:
+    """The set-up of each run a learned spec names, in the order of :func:`load_policies`.
 
-    None: not a learned spec, or a CMA-ES profile without its run's configuration.
+    Args:
+        spec: a policy spec.
+        played: the set-up the spec plays the run in (``sb3-expected``: the run's on the priority
+            layer, :func:`~ghc_gym.training.expected_priorities.expected_setup`); False: the
+            run's training set-up.
+
+    Returns:
+        One set-up per run; None: not a learned spec, or a CMA-ES profile without its run's
+        configuration.
     """
     kind, _, arg = spec.partition(":")
     if kind == "rllib":
@@ -257,7 +265,7 @@ def spec_setups(spec: str) -> list[RunSetup] | None:
 
         runs = [read_run(p) for p in _paths(arg, _is_run)]
         setups = [RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps) for run in runs]
-        return setups if kind == "sb3" else [expected_setup(s) for s in setups]
+        return setups if kind == "sb3" or not played else [expected_setup(s) for s in setups]
     if kind == "cmaes":
         setups = [_profile_setup(p) for p in _paths(arg, _is_profile)]
         return setups if all(s is not None for s in setups) else None
@@ -368,7 +376,8 @@ def load_policies(spec: str, env: gym.Env) -> list[Any]:
     if kind == "random":
         return [RandomPolicy(env.action_space, int(arg) if arg else 0)]
     raise ValueError(
-        f"unknown policy spec {spec!r}: use sb3:PATH, sb3-expected:PATH, cmaes:PATH, rllib:PATH, "
+        f"unknown policy spec {spec!r}: use sb3:PATH, sb3-expected:PATH, sb3-expected[T]:PATH, cmaes:PATH, "
+        "rllib:PATH, "
         "fixed:1>2>3, alpha:v12,v13,v23, "
         "schedule:paper, scripted or random"
     )
