@@ -115,6 +115,8 @@ EXPECTED_PLAY = {
     "ppo/ghc_gym-KukaObstacle-v2_3": "KukaObstacle-v2",
     "ppo/ghc_gym-KukaForce-v2_1": "KukaForce-v2",
     "ppo/ghc_gym-KukaCrossing-v1_1": "KukaCrossing-v1",
+    "ppo/ghc_gym-KukaLemniscate-v2_1": "KukaLemniscate-v2",
+    "ppo_600k/ghc_gym-KukaPrioritySwitch-v2_1": "KukaPrioritySwitch-v2",
 }
 
 
@@ -123,7 +125,8 @@ def test_a_committed_model_replays_its_expected_priority_row(run):
     env = EXPECTED_PLAY[run]
     chosen = json.loads((RESULTS / "selection" / "expected_priorities" / "chosen.json").read_text())
     temperature = chosen[f"ghc_gym/{env}"]
-    spec = f"sb3-expected[{temperature:g}]:agents/results/v2/runs/ppo/ghc_gym-{env}_*"
+    folder = run.split("/")[0]
+    spec = f"sb3-expected[{temperature:g}]:agents/results/v2/runs/{folder}/ghc_gym-{env}_*"
     committed = json.loads((RESULTS / env / "extra_expected" / "results.json").read_text())
     expected = committed["episode_returns"][spec][0][0]  # the glob's first model, seed 1000
     policy = f"sb3-expected[{temperature:g}]:{RESULTS / 'runs' / run}"
