@@ -77,12 +77,13 @@ MODELS = {
         )
         for n in runs
     },
-    **{  # the switch env's five seeds trained on from 300k to 600k env steps
-        f"ppo_600k/ghc_gym-KukaPrioritySwitch-v2_{n}": (
-            "KukaPrioritySwitch-v2/extra_ppo_600k",
-            "sb3:agents/results/v2/runs/ppo_600k/ghc_gym-KukaPrioritySwitch-v2_*",
+    **{  # the switch envs' five seeds trained on from 300k to 600k env steps
+        f"ppo_600k/ghc_gym-{env}_{n}": (
+            f"{env}/extra_ppo_600k",
+            f"sb3:agents/results/v2/runs/ppo_600k/ghc_gym-{env}_*",
             n - 1,
         )
+        for env in ("KukaPrioritySwitch-v2", "KukaPrioritySwitchRandom-v1")
         for n in (1, 2, 3, 4, 5)
     },
     **{
@@ -117,6 +118,7 @@ EXPECTED_PLAY = {
     "ppo/ghc_gym-KukaCrossing-v1_1": "KukaCrossing-v1",
     "ppo/ghc_gym-KukaLemniscate-v2_1": "KukaLemniscate-v2",
     "ppo_600k/ghc_gym-KukaPrioritySwitch-v2_1": "KukaPrioritySwitch-v2",
+    "ppo_600k/ghc_gym-KukaPrioritySwitchRandom-v1_1": "KukaPrioritySwitchRandom-v1",
 }
 
 

@@ -19,7 +19,9 @@ print(f"{chosen:g}", rule)
 PY
 )
 runs=agents/results/v2/runs/ppo
-[ "$env_id" = ghc_gym/KukaPrioritySwitch-v2 ] && runs=agents/results/v2/runs/ppo_600k  # its 600k row
+case "$env_id" in  # the switch envs' 600k-step models
+  ghc_gym/KukaPrioritySwitch-v2|ghc_gym/KukaPrioritySwitchRandom-v1) runs=agents/results/v2/runs/ppo_600k ;;
+esac
 ghc-gym evaluate --env "$env_id" --env-kwargs "{}" --episodes 10 --seed 1000 --no-figures \
   --out "agents/results/v2/$name/extra_expected" --policy "$rule" --policy "fixed:$fixed" \
   --policy "sb3-expected[$temperature]:$runs/ghc_gym-${name}_*"

@@ -3,7 +3,7 @@
 # (sb3-expected[T]:PATH) on selection seeds 500-509: each env's committed PPO models, its tuned rule
 # and the models' own choices (sb3:) on the same episodes; agents/select_temperature.py then
 # picks, per env, the temperature with the highest IQM whose joint jerk is at most 1.5x the rule's.
-#   agents/scripts/select_temperature.sh [ENV_ID ...]   (default: the five envs below; the jerk bound
+#   agents/scripts/select_temperature.sh [ENV_ID ...]   (default: the six envs below; the jerk bound
 #   is a target where a learned policy beats the rule, the obstacle, crossing and force envs)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -12,14 +12,15 @@ OUT=agents/results/v2/selection/expected_priorities
 RUNS=agents/results/v2/runs/ppo
 declare -A RULE=([ghc_gym/KukaObstacle-v2]="scripted:near=0.2" [ghc_gym/KukaForce-v2]="scripted:switch_time=0"
                  [ghc_gym/KukaCrossing-v1]="scripted:near=0.3" [ghc_gym/KukaLemniscate-v2]="scripted"
-                 [ghc_gym/KukaPrioritySwitch-v2]="scripted")
-# The models of each env: the protocol's 300k-step runs, on the switch env the 600k-step ones (the
-# row within 5 % of its rule).
-declare -A MODELS=([ghc_gym/KukaPrioritySwitch-v2]=agents/results/v2/runs/ppo_600k)
+                 [ghc_gym/KukaPrioritySwitch-v2]="scripted" [ghc_gym/KukaPrioritySwitchRandom-v1]="scripted")
+# The models of each env: the protocol's 300k-step runs, on the switch envs the 600k-step ones.
+declare -A MODELS=([ghc_gym/KukaPrioritySwitch-v2]=agents/results/v2/runs/ppo_600k
+                   [ghc_gym/KukaPrioritySwitchRandom-v1]=agents/results/v2/runs/ppo_600k)
 TEMPERATURES="0.75 1 1.25 1.5 2"
 envs=("$@")
 [ ${#envs[@]} -eq 0 ] && envs=(ghc_gym/KukaObstacle-v2 ghc_gym/KukaForce-v2 ghc_gym/KukaCrossing-v1
-                                ghc_gym/KukaLemniscate-v2 ghc_gym/KukaPrioritySwitch-v2)
+                                ghc_gym/KukaLemniscate-v2 ghc_gym/KukaPrioritySwitch-v2
+                                ghc_gym/KukaPrioritySwitchRandom-v1)
 for env in "${envs[@]}"; do
   name=${env#ghc_gym/}
   runs=${MODELS[$env]:-$RUNS}
