@@ -31,6 +31,7 @@ import numpy as np
 from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.controller.priorities import parse_hierarchy
 from ghc_gym.training.run_setup import RunSetup
+from ghc_gym.training.sb3_policy import SB3Policy
 
 __all__ = [
     "EXPECTED_KIND",
@@ -135,9 +136,6 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
     """
 
     def __init__(self, path: str | Path, env: gym.Env, temperature: float = 1.0) -> None:
-        from ghc_gym.training.evaluate import make_env
-        from ghc_gym.training.policies import SB3Policy
-
         if isinstance(temperature, bool) or not (
             isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0
         ):
@@ -161,7 +159,8 @@ class ExpectedPrioritiesPolicy(BatchPolicy):
                 f"{self.inner.run.env_wrapper!r}; it plays runs of a hierarchy layer (use sb3:PATH)"
             )
         own = self.inner.setup
-        trained = make_env(own.env_id, own.env_kwargs, own.max_episode_steps)
+        limit = {"max_episode_steps": own.max_episode_steps} if own.max_episode_steps else {}
+        trained = gym.make(own.env_id, **own.env_kwargs, **limit)
         try:
             layer = trained.unwrapped.action_layer
             if layer.name != "hierarchies":
