@@ -855,3 +855,11 @@ def test_each_run_of_a_glob_plays_in_its_own_set_up_plus_the_override(runs, tmp_
     assert table["setups"][glob]["note"] == f"overridden: max_episode_steps 10 (trained with {STEPS} steps)"
     notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
     assert [n.split(" plays")[0] for n in notes if glob in n] == [f"note: {glob} (run 2 of 2)"]
+
+
+def test_an_algorithm_ghc_gym_does_not_play_is_named_in_the_error():
+    from ghc_gym.training.train import algo_class
+
+    assert algo_class("ppo").__name__ == "PPO"
+    with pytest.raises(ValueError, match=r"algo must be one of \['dqn', 'ppo', 'sac', 'td3'\].*'a2c'"):
+        algo_class("a2c")

@@ -42,13 +42,18 @@ def algo_class(algo: str) -> Any:
 
     Raises:
         SystemExit: stable-baselines3 is not installed.
-        KeyError: an unknown algorithm.
+        ValueError: another algorithm (such as a zoo run of ``a2c``).
     """
     try:
         import stable_baselines3 as sb3
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise SystemExit('training needs stable-baselines3: pip install "ghc-gym[train]"') from exc
-    return getattr(sb3, {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN"}[algo])
+    names = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN"}
+    if algo not in names:
+        raise ValueError(
+            f"algo must be one of {sorted(names)} (the algorithms ghc_gym trains and plays), got {algo!r}"
+        )
+    return getattr(sb3, names[algo])
 
 
 def read_run_config(run_dir: str | Path) -> dict[str, Any]:
