@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ghc_gym.training.expected_priorities import is_expected_spec
 from ghc_gym.training.statistics import (
     Summary,
     beats,
@@ -34,8 +35,10 @@ from ghc_gym.training.statistics import (
     within,
 )
 
-#: Spec prefixes of learned policies (a model's own choices, its expected priorities, a profile).
-LEARNED = ("sb3:", "sb3-expected:", "sb3-expected[", "cmaes:")
+
+def _learned(spec: str) -> bool:
+    """Whether a spec is a learned policy: a model's own choices, its expected priorities, a profile."""
+    return spec.startswith(("sb3:", "cmaes:")) or is_expected_spec(spec)
 
 
 def _fmt(x: float) -> str:
@@ -71,7 +74,7 @@ def _extra_rows(path: Path, table: dict) -> tuple[dict, dict]:
             raise SystemExit(f"{extra} holds other episodes or env kwargs than {path}")
         for r in other["results"]:
             spec = r["policy"]
-            if spec.startswith(LEARNED):
+            if _learned(spec):
                 rows[spec] = r
                 returns[spec] = other["episode_returns"][spec]
             elif spec in table["episode_returns"] and not np.allclose(
@@ -134,7 +137,7 @@ def env_rows(path: Path) -> EnvRows:
         rows=rows,
         scores=scores,
         summaries=summaries,
-        learned=[s for s in rows if s.startswith(LEARNED)],
+        learned=[s for s in rows if _learned(s)],
         best_fixed=max(fixed, key=lambda s: summaries[s].iqm) if fixed else None,
         rule=next((s for s in rows if s.startswith("scripted")), None),
         non_strict=non_strict,

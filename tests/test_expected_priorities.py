@@ -7,7 +7,6 @@ reads its logits from.
 """
 
 import json
-import math
 from pathlib import Path
 
 import gymnasium as gym
@@ -22,7 +21,7 @@ import torch  # noqa: E402
 
 import ghc_gym  # noqa: E402, F401
 from ghc_gym.controller.priorities import parse_hierarchy  # noqa: E402
-from ghc_gym.training.evaluate import evaluate, make_env  # noqa: E402
+from ghc_gym.training.evaluate import evaluate, make_env, run_episode  # noqa: E402
 from ghc_gym.training.expected_priorities import (  # noqa: E402
     ExpectedPrioritiesPolicy,
     expected_setup,
@@ -161,7 +160,14 @@ def test_it_plays_in_its_runs_set_up_on_the_priority_layer():
         figures=False,
         verbose=False,
     )
-    assert row["switches"] == 0 and math.isfinite(row["return"])
+    # the same episode played by hand in that set-up at the spec's temperature, and at another
+    env = make_env(ENV, setup.env_kwargs, STEPS)
+    by_hand = {
+        t: run_episode(env, ExpectedPrioritiesPolicy(RUN, env, t), 1000)[0]["return"] for t in (2.0, 1.0)
+    }
+    env.close()
+    np.testing.assert_allclose(row["return"], by_hand[2.0], rtol=1e-12)
+    assert abs(by_hand[1.0] - by_hand[2.0]) > 1e-6 * abs(by_hand[2.0])
 
 
 def test_expected_setup_keeps_the_transition_and_drops_the_hierarchy_options():

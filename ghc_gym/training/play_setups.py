@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from ghc_gym.training.expected_priorities import is_expected_spec
-from ghc_gym.training.policies import spec_setups
+from ghc_gym.training.policies import played_setups, spec_setups
 from ghc_gym.training.run_setup import RunSetup
 
 __all__ = ["SpecSetup", "override_setup", "own_setup_notices", "policy_setups"]
@@ -52,11 +52,10 @@ def policy_setups(
     Raises:
         ValueError: no ``env_id`` and no policy is a training run.
     """
-    learned = {spec: spec_setups(spec) for spec in specs}
+    trained = {spec: spec_setups(spec, played=False) for spec in specs}
     # The table's set-up is a run's training set-up, not the one a spec plays it in (sb3-expected
     # plays a hierarchy run on the priority layer, where the baselines would lose their layer).
-    trained = (spec_setups(spec, played=False) for spec, runs in learned.items() if runs)
-    first = next((runs[0] for runs in trained if runs), None)
+    first = next((runs[0] for runs in trained.values() if runs), None)
     if env_id is None and first is None:
         raise ValueError("give --env: no policy is a training run whose env could be used")
     base_id = env_id if env_id is not None else first.env_id
@@ -67,13 +66,13 @@ def policy_setups(
         max_episode_steps if max_episode_steps is not None else run.max_episode_steps,
     )
     out: dict[str, SpecSetup] = {}
-    for spec, runs in learned.items():
+    for spec, runs in trained.items():
         if not runs:
             out[spec] = SpecSetup(table, "")
             continue
         played, changed = [], []
-        for trained in runs:
-            setup, phrases = override_setup(trained, env_id, env_kwargs, max_episode_steps)
+        for run_setup in played_setups(spec, runs):
+            setup, phrases = override_setup(run_setup, env_id, env_kwargs, max_episode_steps)
             played.append(setup)
             changed += [p for p in phrases if p not in changed]
         note = "overridden: " + "; ".join(changed) if changed else "run"

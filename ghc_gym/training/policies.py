@@ -42,7 +42,12 @@ import numpy as np
 
 from ghc_gym.batch_policy import BatchPolicy
 from ghc_gym.schedules import PAPER_SCHEDULE, Schedule, SchedulePolicy
-from ghc_gym.training.expected_priorities import ExpectedPrioritiesPolicy, expected_setup, parse_expected_kind
+from ghc_gym.training.expected_priorities import (
+    ExpectedPrioritiesPolicy,
+    expected_setup,
+    is_expected_spec,
+    parse_expected_kind,
+)
 from ghc_gym.training.run_setup import RunSetup
 from ghc_gym.training.sb3_policy import SB3Policy
 
@@ -53,6 +58,7 @@ __all__ = [
     "SB3Policy",
     "ScriptedPolicy",
     "load_policies",
+    "played_setups",
     "spec_setup",
     "spec_setups",
 ]
@@ -176,8 +182,17 @@ def _is_rllib_run(path: str) -> bool:
 
 def spec_setup(spec: str) -> RunSetup | None:
     """The training set-up of a learned spec's first run (``sb3:``, ``cmaes:``, ``rllib:``; else None)."""
-    setups = spec_setups(spec)
+    setups = spec_setups(spec, played=False)
     return setups[0] if setups else None
+
+
+def played_setups(spec: str, trained: list[RunSetup]) -> list[RunSetup]:
+    """Where a spec plays runs, from their training set-ups: the same, except for ``sb3-expected``.
+
+    An ``sb3-expected`` spec plays each run on the priority layer
+    (:func:`~ghc_gym.training.expected_priorities.expected_setup`).
+    """
+    return [expected_setup(s) for s in trained] if is_expected_spec(spec) else list(trained)
 
 
 def spec_setups(spec: str, played: bool = True) -> list[RunSetup] | None:
@@ -185,9 +200,8 @@ def spec_setups(spec: str, played: bool = True) -> list[RunSetup] | None:
 
     Args:
         spec: a policy spec.
-        played: the set-up the spec plays the run in (``sb3-expected``: the run's on the priority
-            layer, :func:`~ghc_gym.training.expected_priorities.expected_setup`); False: the
-            run's training set-up.
+        played: the set-up the spec plays the run in (:func:`played_setups`); False: the run's
+            training set-up.
 
     Returns:
         One set-up per run; None: not a learned spec, or a CMA-ES profile without its run's
@@ -209,7 +223,7 @@ def spec_setups(spec: str, played: bool = True) -> list[RunSetup] | None:
 
         runs = [read_run(p) for p in _paths(arg, _is_run)]
         setups = [RunSetup(run.env_id, dict(run.env_kwargs), run.max_episode_steps) for run in runs]
-        return setups if kind == "sb3" or not played else [expected_setup(s) for s in setups]
+        return played_setups(spec, setups) if played else setups
     if kind == "cmaes":
         setups = [_profile_setup(p) for p in _paths(arg, _is_profile)]
         return setups if all(s is not None for s in setups) else None

@@ -48,12 +48,11 @@ def algo_class(algo: str) -> Any:
         import stable_baselines3 as sb3
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise SystemExit('training needs stable-baselines3: pip install "ghc-gym[train]"') from exc
-    names = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "dqn": "DQN"}
-    if algo not in names:
+    if algo not in ZOO_ALGOS:
         raise ValueError(
-            f"algo must be one of {sorted(names)} (the algorithms ghc_gym trains and plays), got {algo!r}"
+            f"algo must be one of {sorted(ZOO_ALGOS)} (the algorithms ghc_gym trains and plays), got {algo!r}"
         )
-    return getattr(sb3, names[algo])
+    return getattr(sb3, algo.upper())
 
 
 def read_run_config(run_dir: str | Path) -> dict[str, Any]:
